@@ -1,0 +1,235 @@
+"""Wheel and motor model of the differential-drive robot (paper eqs. 1.2-1.11).
+
+State ``x = [omega_r, omega_l, tau_r, tau_l]`` (wheel rates in rad/s, motor torques in N m),
+input ``u = [u_r, u_l]`` in volts, output ``y = x`` (eq. 1.10, ``C = I``). The uncertain
+parameters are stacked as ``theta = [k_f, k_bw_r, k_bw_l]``.
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Tuple
+
+import numpy as np
+
+from alqg_ros.core.errors import ParameterError
+from alqg_ros.core.validation import ArrayLike, as_array, positive_scalar
+
+#: Number of states, inputs and uncertain parameters.
+N_STATES = 4
+N_INPUTS = 2
+N_PARAMS = 3
+
+#: Names of the entries of ``theta``, in order.
+PARAM_NAMES = ('k_f', 'k_bw_r', 'k_bw_l')
+#: Names of the entries of the state, in order.
+STATE_NAMES = ('omega_r', 'omega_l', 'tau_r', 'tau_l')
+
+#: The paper's nominal (true) parameters: k_f = 0.0522, k_bw = 20 pi (section 1.2).
+NOMINAL_THETA = np.array([0.0522, 20.0 * math.pi, 20.0 * math.pi])
+
+#: Output matrix of eq. 1.10: every state is measured.
+C_MATRIX = np.eye(N_STATES)
+
+
+@dataclass(frozen=True)
+class RobotConstants:
+    """
+    Known physical constants of the robot (section 1.2).
+
+    Attributes
+    ----------
+    m_b : float
+        Body mass in kg.
+    m_w : float
+        Mass of one wheel in kg.
+    d : float
+        Diameter of the wheel base (distance between the wheels) in m.
+    r : float
+        Wheel radius in m.
+    k_g : float
+        Motor input voltage gain in N m / (V s) (eq. 1.8).
+    bandwidth_sign : float
+        Sign in front of ``k_bw`` in eq. 1.8. The text of eq. 1.8 reads ``+k_bw tau`` while the
+        matrix of eq. 1.9 has ``-K_bw``; the default ``-1.0`` follows eq. 1.9 (a stable
+        first-order motor, as the word "bandwidth" implies). ``+1.0`` reproduces the text.
+
+    """
+
+    m_b: float = 2.5
+    m_w: float = 0.05
+    d: float = 0.25
+    r: float = 0.05
+    k_g: float = 0.5
+    bandwidth_sign: float = -1.0
+
+    def __post_init__(self) -> None:
+        """Check that every constant is physical."""
+        for name in ('m_b', 'm_w', 'd', 'r', 'k_g'):
+            positive_scalar(getattr(self, name), name)
+        if self.bandwidth_sign not in (-1.0, 1.0):
+            raise ParameterError(
+                f'bandwidth_sign must be -1.0 or 1.0, got {self.bandwidth_sign!r}')
+
+    @property
+    def body_inertia(self) -> float:
+        """Body inertia I_b = m_b d^2 / 8 (eq. 1.6), in kg m^2."""
+        return self.m_b * self.d ** 2 / 8.0
+
+    @property
+    def wheel_inertia(self) -> float:
+        """Wheel inertia I_w = m_w r^2 / 2 (eq. 1.7), in kg m^2."""
+        return self.m_w * self.r ** 2 / 2.0
+
+    @property
+    def d1(self) -> float:
+        """Inertia term d_1 of eq. 1.4."""
+        return (self.m_b * self.r ** 2 / 4.0 + self.body_inertia * self.r ** 2 / self.d ** 2
+                + self.wheel_inertia)
+
+    @property
+    def d2(self) -> float:
+        """Coupling inertia term d_2 of eq. 1.5."""
+        return self.m_b * self.r ** 2 / 4.0 - self.body_inertia * self.r ** 2 / self.d ** 2
+
+    @property
+    def inertia_matrix(self) -> np.ndarray:
+        """Inertia matrix L of eq. 1.11."""
+        return np.array([[self.d1, self.d2], [self.d2, self.d1]])
+
+
+DEFAULT_CONSTANTS = RobotConstants()
+
+
+def check_theta(theta: ArrayLike, name: str = 'theta') -> np.ndarray:
+    """
+    Check a parameter vector ``[k_f, k_bw_r, k_bw_l]``.
+
+    Parameters
+    ----------
+    theta : array_like, shape (3,)
+        Viscous friction k_f >= 0 and motor bandwidths k_bw_r, k_bw_l >= 0.
+    name : str
+        Name used in error messages.
+
+    Returns
+    -------
+    numpy.ndarray, shape (3,)
+        The checked parameters as float64.
+
+    Raises
+    ------
+    ShapeError, NonFiniteError, InputTypeError
+        If ``theta`` is not a finite array of shape (3,).
+    ParameterError
+        If any parameter is negative.
+
+    """
+    theta = as_array(theta, name, (N_PARAMS,))
+    if np.any(theta < 0.0):
+        raise ParameterError(
+            f'{name} = {theta.tolist()} must be >= 0 in every entry {PARAM_NAMES}')
+    return theta
+
+
+def system_matrices(theta: ArrayLike,
+                    constants: RobotConstants = DEFAULT_CONSTANTS
+                    ) -> Tuple[np.ndarray, np.ndarray]:
+    """
+    Build the continuous-time model matrices A(theta) and B of eq. 1.9.
+
+    Parameters
+    ----------
+    theta : array_like, shape (3,)
+        ``[k_f, k_bw_r, k_bw_l]``.
+    constants : RobotConstants
+        Known constants (masses, geometry, k_g, sign of eq. 1.8).
+
+    Returns
+    -------
+    A : numpy.ndarray, shape (4, 4)
+        ``[[-k_f L^-1, L^-1], [0, s K_bw]]`` with ``s = constants.bandwidth_sign``.
+    B : numpy.ndarray, shape (4, 2)
+        ``[[0], [K_g]]``.
+
+    """
+    theta = check_theta(theta)
+    l_inv = np.linalg.inv(constants.inertia_matrix)
+    a = np.zeros((N_STATES, N_STATES))
+    a[:2, :2] = -theta[0] * l_inv
+    a[:2, 2:] = l_inv
+    a[2, 2] = constants.bandwidth_sign * theta[1]
+    a[3, 3] = constants.bandwidth_sign * theta[2]
+    return a, input_matrix(constants)
+
+
+def input_matrix(constants: RobotConstants = DEFAULT_CONSTANTS) -> np.ndarray:
+    """
+    Return the input matrix B of eq. 1.9, which does not depend on the uncertain parameters.
+
+    Parameters
+    ----------
+    constants : RobotConstants
+        Known constants; only ``k_g`` enters.
+
+    Returns
+    -------
+    numpy.ndarray, shape (4, 2)
+        ``[[0, 0], [0, 0], [k_g, 0], [0, k_g]]``.
+
+    """
+    b = np.zeros((N_STATES, N_INPUTS))
+    b[2, 0] = constants.k_g
+    b[3, 1] = constants.k_g
+    return b
+
+
+def body_twist(wheel_rates: ArrayLike,
+               constants: RobotConstants = DEFAULT_CONSTANTS) -> Tuple[float, float]:
+    """
+    Body velocity of the differential drive from its wheel rates.
+
+    Parameters
+    ----------
+    wheel_rates : array_like, shape (2,)
+        ``[omega_r, omega_l]`` in rad/s.
+    constants : RobotConstants
+        Wheel radius ``r`` and wheel base ``d``.
+
+    Returns
+    -------
+    linear : float
+        Forward speed ``r (omega_r + omega_l) / 2`` in m/s.
+    angular : float
+        Yaw rate ``r (omega_r - omega_l) / d`` in rad/s (counter-clockwise positive).
+
+    """
+    rates = as_array(wheel_rates, 'wheel_rates', (2,))
+    linear = constants.r * (rates[0] + rates[1]) / 2.0
+    angular = constants.r * (rates[0] - rates[1]) / constants.d
+    return float(linear), float(angular)
+
+
+def wheel_rates_from_twist(linear: float, angular: float,
+                           constants: RobotConstants = DEFAULT_CONSTANTS) -> np.ndarray:
+    """
+    Wheel-rate set-points that realise a body velocity (inverse of :func:`body_twist`).
+
+    Parameters
+    ----------
+    linear : float
+        Forward speed in m/s.
+    angular : float
+        Yaw rate in rad/s.
+    constants : RobotConstants
+        Wheel radius ``r`` and wheel base ``d``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (2,)
+        ``[omega_r, omega_l]`` in rad/s.
+
+    """
+    v = as_array(linear, 'linear', ())
+    w = as_array(angular, 'angular', ())
+    half_track = constants.d / 2.0
+    return np.array([(v + w * half_track) / constants.r, (v - w * half_track) / constants.r])

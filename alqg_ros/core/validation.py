@@ -1,0 +1,82 @@
+"""Input checks shared by the core's public functions."""
+
+from typing import Sequence, Tuple, Union
+
+import numpy as np
+
+from alqg_ros.core.errors import InputTypeError, NonFiniteError, ParameterError, ShapeError
+
+ArrayLike = Union[np.ndarray, Sequence[float], float]
+
+
+def as_array(value: ArrayLike, name: str, shape: Tuple[int, ...]) -> np.ndarray:
+    """
+    Convert ``value`` to a finite float64 array of exactly ``shape``.
+
+    Parameters
+    ----------
+    value : array_like
+        The input.
+    name : str
+        Its name, used in error messages.
+    shape : tuple of int
+        The required shape.
+
+    Returns
+    -------
+    numpy.ndarray
+        A float64 array of the required shape (a copy only when a conversion was needed).
+
+    Raises
+    ------
+    InputTypeError
+        If ``value`` cannot be read as numbers.
+    ShapeError
+        If the shape differs from ``shape``.
+    NonFiniteError
+        If any element is NaN or infinite.
+
+    """
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise InputTypeError(
+            f'{name} must be an array of numbers of shape {shape}, got {type(value).__name__}'
+        ) from error
+    if array.shape != shape:
+        raise ShapeError(f'{name} must have shape {shape}, got shape {array.shape}')
+    if not np.all(np.isfinite(array)):
+        raise NonFiniteError(f'{name} must be finite, got {array.tolist()}')
+    return array
+
+
+def positive_scalar(value: float, name: str) -> float:
+    """
+    Check that ``value`` is a finite, strictly positive real number.
+
+    Parameters
+    ----------
+    value : float
+        The input.
+    name : str
+        Its name, used in error messages.
+
+    Returns
+    -------
+    float
+        ``value`` as a Python float.
+
+    Raises
+    ------
+    InputTypeError
+        If ``value`` is not a real number.
+    ParameterError
+        If ``value`` is not finite or not strictly positive.
+
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise InputTypeError(f'{name} must be a real number, got {type(value).__name__}')
+    result = float(value)
+    if not np.isfinite(result) or result <= 0.0:
+        raise ParameterError(f'{name} must be finite and > 0, got {result!r}')
+    return result
