@@ -1,0 +1,1 @@
+"""The ``alqg`` command line."""

@@ -1,0 +1,1 @@
+"""Scenario files, offline outputs, figures and tables."""
