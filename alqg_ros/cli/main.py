@@ -5,10 +5,11 @@ import importlib
 import sys
 from typing import List, Optional
 
+
 #: Subcommand name -> (module, one-line help). Each module defines ``add_arguments(parser)``
 #: and ``run(args) -> int``; modules are imported lazily so ``alqg sim`` never loads rclpy.
 SUBCOMMANDS = {
-    'sim': ('alqg_ros.cli.sim', 'run scenarios offline (no ROS) and write series, figures, metrics'),
+    'sim': ('alqg_ros.cli.sim', 'run scenarios offline (no ROS): series, figures, metrics'),
     'run': ('alqg_ros.cli.run', 'run scenarios through the ROS 2 node graph'),
     'report': ('alqg_ros.cli.report', 'turn recorded bags into figures, metrics and tables'),
     'compare': ('alqg_ros.cli.compare', 'run every experiment with every adapter, side by side'),

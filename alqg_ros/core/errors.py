@@ -1,4 +1,5 @@
-"""Exceptions raised by the numerical core.
+"""
+Exceptions raised by the numerical core.
 
 Every input check raises one of these; they subclass ValueError or TypeError so that callers
 that catch the built-in types keep working.

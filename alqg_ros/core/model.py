@@ -1,4 +1,5 @@
-"""Wheel and motor model of the differential-drive robot (paper eqs. 1.2-1.11).
+"""
+Wheel and motor model of the differential-drive robot (paper eqs. 1.2-1.11).
 
 State ``x = [omega_r, omega_l, tau_r, tau_l]`` (wheel rates in rad/s, motor torques in N m),
 input ``u = [u_r, u_l]`` in volts, output ``y = x`` (eq. 1.10, ``C = I``). The uncertain
@@ -6,13 +7,14 @@ parameters are stacked as ``theta = [k_f, k_bw_r, k_bw_l]``.
 """
 
 from dataclasses import dataclass
+from functools import lru_cache
 import math
 from typing import Tuple
 
-import numpy as np
-
 from alqg_ros.core.errors import ParameterError
 from alqg_ros.core.validation import ArrayLike, as_array, positive_scalar
+import numpy as np
+
 
 #: Number of states, inputs and uncertain parameters.
 N_STATES = 4
@@ -153,13 +155,21 @@ def system_matrices(theta: ArrayLike,
 
     """
     theta = check_theta(theta)
-    l_inv = np.linalg.inv(constants.inertia_matrix)
+    l_inv = _inverse_inertia(constants)
     a = np.zeros((N_STATES, N_STATES))
     a[:2, :2] = -theta[0] * l_inv
     a[:2, 2:] = l_inv
     a[2, 2] = constants.bandwidth_sign * theta[1]
     a[3, 3] = constants.bandwidth_sign * theta[2]
     return a, input_matrix(constants)
+
+
+@lru_cache(maxsize=8)
+def _inverse_inertia(constants: RobotConstants) -> np.ndarray:
+    """Return L^-1 (eq. 1.11), cached per set of constants (read-only array)."""
+    l_inv = np.linalg.inv(constants.inertia_matrix)
+    l_inv.setflags(write=False)
+    return l_inv
 
 
 def input_matrix(constants: RobotConstants = DEFAULT_CONSTANTS) -> np.ndarray:

@@ -3,9 +3,9 @@
 from dataclasses import dataclass, field
 from typing import Dict, Optional
 
+from alqg_ros.core.errors import ShapeError
 import numpy as np
 
-from alqg_ros.core.errors import ShapeError
 
 #: Series of a record and the width of one sample of each.
 SERIES_WIDTHS = {
@@ -66,7 +66,7 @@ class RunRecord:
 
     @property
     def n_steps(self) -> int:
-        """Number of samples N."""
+        """Return the number of samples N."""
         return int(self.t.shape[0])
 
 

@@ -1,10 +1,10 @@
 """Input checks shared by the core's public functions."""
 
-from typing import Sequence, Tuple, Union
-
-import numpy as np
+from typing import Optional, Sequence, Tuple, Union
 
 from alqg_ros.core.errors import InputTypeError, NonFiniteError, ParameterError, ShapeError
+import numpy as np
+
 
 ArrayLike = Union[np.ndarray, Sequence[float], float]
 
@@ -80,3 +80,42 @@ def positive_scalar(value: float, name: str) -> float:
     if not np.isfinite(result) or result <= 0.0:
         raise ParameterError(f'{name} must be finite and > 0, got {result!r}')
     return result
+
+
+def as_matrix(value: ArrayLike, name: str, rows: Optional[int] = None,
+              cols: Optional[int] = None) -> np.ndarray:
+    """
+    Convert ``value`` to a finite float64 matrix, checking its dimensions where given.
+
+    Parameters
+    ----------
+    value : array_like
+        The input.
+    name : str
+        Its name, used in error messages.
+    rows, cols : int, optional
+        Required number of rows and columns (any when None).
+
+    Returns
+    -------
+    numpy.ndarray
+        A 2-D float64 array.
+
+    Raises
+    ------
+    InputTypeError, ShapeError, NonFiniteError
+        As :func:`as_array`.
+
+    """
+    try:
+        array = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise InputTypeError(
+            f'{name} must be a matrix of numbers, got {type(value).__name__}') from error
+    expected = (rows if rows is not None else 'any', cols if cols is not None else 'any')
+    if (array.ndim != 2 or (rows is not None and array.shape[0] != rows)
+            or (cols is not None and array.shape[1] != cols)):
+        raise ShapeError(f'{name} must be a matrix of shape {expected}, got shape {array.shape}')
+    if not np.all(np.isfinite(array)):
+        raise NonFiniteError(f'{name} must be finite, got {array.tolist()}')
+    return array

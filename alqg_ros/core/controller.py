@@ -1,0 +1,295 @@
+"""
+The indirect adaptive LQG controller: one call per control step.
+
+Order of one step ``k`` (docs/architecture.md), identical offline and in the controller node:
+
+1. the adapter (eq. 1.23 or another kind) updates ``theta`` from the observer's prediction
+   ``x_hat_k`` (made before ``y_k`` was seen) and the measurement ``y_k``;
+2. the model ``A(theta)`` is rebuilt and both gains recomputed from it, as the paper does at
+   every step: the LQR gain (eq. 1.15, Riccati with Q, R of eqs. 1.17-1.18) and the Kalman gain
+   (eq. 1.20, filter Riccati with eqs. 1.21-1.22), warm-started from the previous step;
+3. the feedforward (eqs. 1.13-1.14) and the command ``u_k = K (x_hat_k - x_ref) + u_ref``
+   (eq. 1.16);
+4. the observer (eq. 1.19) is integrated over the period with ``u_k`` and ``y_k`` held.
+
+If a Riccati equation has no verifiable stabilising solution at the new estimates, the last good
+model and gains are kept and the step is flagged (``riccati_failed``).
+"""
+
+from dataclasses import dataclass, field
+import math
+from typing import Optional
+
+from alqg_ros.core.adapters import AdapterConfig, AdapterInput, make_adapter
+from alqg_ros.core.errors import ParameterError, RiccatiError
+from alqg_ros.core.kalman import (DISCRETISATIONS, discretise_observer, kalman_gain, PAPER_F,
+                                  PAPER_V, PAPER_W)
+from alqg_ros.core.lqr import control_law, lqr_gain, PAPER_Q, PAPER_R, tracking_feedforward
+from alqg_ros.core.model import (C_MATRIX, check_theta, DEFAULT_CONSTANTS, input_matrix,
+                                 N_INPUTS, N_STATES, RobotConstants, system_matrices)
+from alqg_ros.core.riccati import WarmCareSolver
+from alqg_ros.core.validation import as_array, as_matrix, positive_scalar
+import numpy as np
+
+
+#: How the observer is initialised at the first measurement.
+INITIAL_ESTIMATES = ('measurement', 'zero')
+
+#: The paper's initial model of the adapted experiment (section 2.3): k_f = 0.1, k_bw = 2 pi.
+ADAPTED_THETA0 = (0.1, 2.0 * math.pi, 2.0 * math.pi)
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerConfig:
+    """
+    Configuration of :class:`AdaptiveLqgController`.
+
+    The defaults are the paper's 'adapted' experiment (section 2.3).
+
+    Attributes
+    ----------
+    dt : float
+        Control period in seconds (the paper: 1 ms).
+    theta0 : numpy.ndarray, shape (3,)
+        Initial model ``[k_f, k_bw_r, k_bw_l]``.
+    constants : RobotConstants
+        Known robot constants.
+    q, r : numpy.ndarray
+        LQR costs (eqs. 1.17-1.18).
+    w : numpy.ndarray, shape (4, 4)
+        Sensor noise covariance of the Kalman filter (eq. 1.22).
+    process_noise : numpy.ndarray, shape (4, 4)
+        ``F V F^T`` of the Kalman filter (eq. 1.21: the identity).
+    adapter : AdapterConfig
+        The parameter adapter.
+    observer_discretisation : str
+        ``'zoh'`` (exact, default) or ``'euler'``; see :mod:`alqg_ros.core.kalman`.
+    initial_estimate : str
+        ``'measurement'`` (``x_hat_0 = y_0``, default) or ``'zero'``.
+
+    """
+
+    dt: float = 0.001
+    theta0: np.ndarray = field(default_factory=lambda: np.array(ADAPTED_THETA0))
+    constants: RobotConstants = DEFAULT_CONSTANTS
+    q: np.ndarray = field(default_factory=lambda: PAPER_Q.copy())
+    r: np.ndarray = field(default_factory=lambda: PAPER_R.copy())
+    w: np.ndarray = field(default_factory=lambda: PAPER_W.copy())
+    process_noise: np.ndarray = field(default_factory=lambda: PAPER_F @ PAPER_V @ PAPER_F.T)
+    adapter: AdapterConfig = field(default_factory=AdapterConfig)
+    observer_discretisation: str = 'zoh'
+    initial_estimate: str = 'measurement'
+
+    def __post_init__(self) -> None:
+        """Check every field; matrices must be symmetric, costs definite where required."""
+        positive_scalar(self.dt, 'dt')
+        object.__setattr__(self, 'theta0', check_theta(self.theta0, 'theta0'))
+        for name, size, definite in (('q', N_STATES, False), ('r', N_INPUTS, True),
+                                     ('w', N_STATES, True), ('process_noise', N_STATES, False)):
+            matrix = as_matrix(getattr(self, name), name, rows=size, cols=size)
+            if not np.allclose(matrix, matrix.T, rtol=0.0, atol=1e-12 * np.abs(matrix).max()):
+                raise ParameterError(f'{name} must be symmetric, got {matrix.tolist()}')
+            eigenvalues = np.linalg.eigvalsh(matrix)
+            if eigenvalues.min() < 0.0 or (definite and eigenvalues.min() <= 0.0):
+                kind = 'positive definite' if definite else 'positive semi-definite'
+                raise ParameterError(
+                    f'{name} must be {kind}, got eigenvalues {eigenvalues.tolist()}')
+            object.__setattr__(self, name, matrix)
+        if self.observer_discretisation not in DISCRETISATIONS:
+            raise ParameterError(f'observer_discretisation must be one of {DISCRETISATIONS}, '
+                                 f'got {self.observer_discretisation!r}')
+        if self.initial_estimate not in INITIAL_ESTIMATES:
+            raise ParameterError(f'initial_estimate must be one of {INITIAL_ESTIMATES}, '
+                                 f'got {self.initial_estimate!r}')
+        if not isinstance(self.adapter, AdapterConfig):
+            raise ParameterError(
+                f'adapter must be an AdapterConfig, got {type(self.adapter).__name__}')
+
+
+@dataclass(frozen=True, eq=False)
+class ControllerStep:
+    """
+    Everything one control step produced.
+
+    Attributes
+    ----------
+    k : int
+        Step index.
+    u : numpy.ndarray, shape (2,)
+        Command for ``[t_k, t_k+1]`` in volts.
+    x_hat : numpy.ndarray, shape (4,)
+        State estimate used for ``u`` (the prediction at ``t_k``).
+    theta : numpy.ndarray, shape (3,)
+        Parameter estimates after this step's adaptation.
+    x_ref : numpy.ndarray, shape (4,)
+        Steady state that holds the set-point (eq. 1.13).
+    u_ref : numpy.ndarray, shape (2,)
+        Feedforward command (eq. 1.14).
+    lqr_gain : numpy.ndarray, shape (2, 4)
+        ``K`` of eq. 1.15 used for ``u``.
+    kalman_gain : numpy.ndarray, shape (4, 4)
+        ``G`` of eq. 1.20 used for the observer update.
+    prediction_error : numpy.ndarray, shape (4,)
+        ``x_hat_k - y_k``, the error that drives eq. 1.23.
+    at_lower, at_upper : numpy.ndarray of bool, shape (3,)
+        Estimates that the adapter projected onto a bound at this step.
+    riccati_fallback : bool
+        A Riccati equation needed a slower fallback method at this step.
+    riccati_failed : bool
+        No stabilising solution was found: the last good model and gains were kept.
+
+    """
+
+    k: int
+    u: np.ndarray
+    x_hat: np.ndarray
+    theta: np.ndarray
+    x_ref: np.ndarray
+    u_ref: np.ndarray
+    lqr_gain: np.ndarray
+    kalman_gain: np.ndarray
+    prediction_error: np.ndarray
+    at_lower: np.ndarray
+    at_upper: np.ndarray
+    riccati_fallback: bool
+    riccati_failed: bool
+
+
+class AdaptiveLqgController:
+    """
+    Kalman filter, adapter and re-solved LQR of the paper, advanced one step per call.
+
+    Parameters
+    ----------
+    config : ControllerConfig
+        The configuration (checked on construction).
+
+    """
+
+    def __init__(self, config: Optional[ControllerConfig] = None) -> None:
+        self.config = config if config is not None else ControllerConfig()
+        if not isinstance(self.config, ControllerConfig):
+            raise ParameterError(
+                f'config must be a ControllerConfig, got {type(self.config).__name__}')
+        self._b = input_matrix(self.config.constants)
+        self._lqr_solver = WarmCareSolver(self.config.q, self.config.r)
+        self._kalman_solver = WarmCareSolver(self.config.process_noise, self.config.w)
+        self._adapter = make_adapter(self.config.adapter)
+        self._x_hat: Optional[np.ndarray] = None
+        self._k = 0
+
+    @property
+    def initialised(self) -> bool:
+        """Return True once :meth:`reset` has run (the first :meth:`step` runs it)."""
+        return self._x_hat is not None
+
+    @property
+    def k(self) -> int:
+        """Return the index of the next step."""
+        return self._k
+
+    @property
+    def theta(self) -> np.ndarray:
+        """Return the current parameter estimates (a copy)."""
+        return self._theta.copy()
+
+    def reset(self, y0: Optional[np.ndarray] = None) -> None:
+        """
+        Start again: model ``theta0``, observer from ``y0`` (or zero), step 0.
+
+        Parameters
+        ----------
+        y0 : numpy.ndarray, shape (4,), optional
+            First measurement; required when ``initial_estimate`` is ``'measurement'``.
+
+        Raises
+        ------
+        ParameterError
+            If ``y0`` is needed and missing.
+        RiccatiError
+            If the initial model has no stabilising Riccati solution.
+
+        """
+        if self.config.initial_estimate == 'measurement':
+            if y0 is None:
+                raise ParameterError('reset needs y0 when initial_estimate is "measurement"')
+            x_hat = as_array(y0, 'y0', (N_STATES,)).copy()
+        else:
+            x_hat = np.zeros(N_STATES)
+        self._theta = self.config.theta0.copy()
+        self._adapter.reset(self._theta.copy())
+        self._lqr_solver.reset()
+        self._kalman_solver.reset()
+        self._update_model(self._theta)
+        self._x_hat = x_hat
+        self._u_prev = np.zeros(N_INPUTS)
+        self._y_prev: Optional[np.ndarray] = None
+        self._k = 0
+
+    def _update_model(self, theta: np.ndarray) -> bool:
+        """Rebuild A(theta), both gains and the discrete observer; return True on fallback."""
+        a, b = system_matrices(theta, self.config.constants)
+        lqr = self._lqr_solver.solve(a, b)
+        kalman = self._kalman_solver.solve(a.T, C_MATRIX.T)
+        self._a = a
+        self._model_theta = theta.copy()
+        self._lqr_gain = lqr_gain(lqr.X, b, self.config.r)
+        self._kalman_gain = kalman_gain(kalman.X, C_MATRIX, self.config.w)
+        self._observer = discretise_observer(a, b, self._kalman_gain, C_MATRIX, self.config.dt,
+                                             self.config.observer_discretisation)
+        return bool(lqr.fallback or kalman.fallback)
+
+    def step(self, y: np.ndarray, r: np.ndarray,
+             theta_true: Optional[np.ndarray] = None) -> ControllerStep:
+        """
+        Run one control step.
+
+        Parameters
+        ----------
+        y : numpy.ndarray, shape (4,)
+            Measurement at ``t_k`` (wheel rates, torques).
+        r : numpy.ndarray, shape (2,)
+            Wheel-rate set-points at ``t_k`` in rad/s.
+        theta_true : numpy.ndarray, shape (3,), optional
+            True parameters; only the oracle adapter uses them.
+
+        Returns
+        -------
+        ControllerStep
+            The command and everything behind it.
+
+        Raises
+        ------
+        ShapeError, NonFiniteError, InputTypeError
+            If an input has the wrong shape or is not finite (nothing is changed then).
+
+        """
+        y = as_array(y, 'y', (N_STATES,))
+        r = as_array(r, 'r', (N_INPUTS,))
+        if theta_true is not None:
+            theta_true = check_theta(theta_true, 'theta_true')
+        if self._x_hat is None:
+            self.reset(y)
+        x_hat = self._x_hat
+        adapted = self._adapter.update(AdapterInput(
+            k=self._k, dt=self.config.dt, theta=self._theta, x_hat=x_hat, y=y,
+            u_prev=self._u_prev, y_prev=self._y_prev, theta_true=theta_true))
+        self._theta = adapted.theta
+        fallback = failed = False
+        if not np.array_equal(self._theta, self._model_theta):
+            try:
+                fallback = self._update_model(self._theta)
+            except RiccatiError:
+                failed = True
+        x_ref, u_ref = tracking_feedforward(self._a, self._b, r)
+        u = control_law(self._lqr_gain, x_hat, x_ref, u_ref)
+        result = ControllerStep(
+            k=self._k, u=u, x_hat=x_hat, theta=self._theta.copy(), x_ref=x_ref, u_ref=u_ref,
+            lqr_gain=self._lqr_gain, kalman_gain=self._kalman_gain,
+            prediction_error=x_hat - y, at_lower=adapted.at_lower, at_upper=adapted.at_upper,
+            riccati_fallback=fallback, riccati_failed=failed)
+        self._x_hat = self._observer.propagate(x_hat, u, y)
+        self._u_prev = u
+        self._y_prev = y
+        self._k += 1
+        return result

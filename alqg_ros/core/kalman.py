@@ -1,0 +1,158 @@
+"""
+Kalman filter of the paper (eqs. 1.19-1.22) and its discretisation at the control period.
+
+The paper's filter is the continuous-time observer of eq. 1.19,
+``d x_hat/dt = A x_hat + B u - G (C x_hat - y)``, with the steady-state gain
+``G = P C^T W^-1`` (eq. 1.20), ``P`` the stabilising solution of the filter Riccati equation
+``A P + P A^T - P C^T W^-1 C P + F V F^T = 0`` and the covariances of eqs. 1.21-1.22.
+
+Discretisation (a choice; the paper integrated everything with ode45): between two samples the
+command ``u_k`` and the measurement ``y_k`` are held, and eq. 1.19 is integrated exactly over the
+period (``'zoh'``, the default), which is what ode45 on a held-input observer computes to its
+tolerance. ``'euler'`` (one forward-Euler step) is available for comparison.
+"""
+
+from dataclasses import dataclass
+
+from alqg_ros.core.errors import ParameterError
+from alqg_ros.core.validation import as_matrix, positive_scalar
+import numpy as np
+from scipy.linalg import expm
+
+
+#: Sensor noise covariance of eq. 1.22.
+PAPER_W = np.diag([2e-4, 2e-4, 1e-4, 1e-4])
+#: Process noise input matrix of eq. 1.21.
+PAPER_F = np.eye(4)
+#: Process noise covariance of eq. 1.21.
+PAPER_V = np.eye(4)
+
+#: Discretisations of eq. 1.19 that :func:`discretise_observer` knows.
+DISCRETISATIONS = ('zoh', 'euler')
+
+
+def kalman_gain(p: np.ndarray, c: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """
+    Kalman gain ``G = P C^T W^-1`` of eq. 1.20.
+
+    Parameters
+    ----------
+    p : numpy.ndarray, shape (n, n)
+        Stabilising solution of the filter Riccati equation.
+    c : numpy.ndarray, shape (p, n)
+        Output matrix.
+    w : numpy.ndarray, shape (p, p)
+        Sensor noise covariance, symmetric positive definite.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, p)
+        The gain.
+
+    """
+    p = as_matrix(p, 'P', cols=np.shape(p)[0] if np.ndim(p) else None)
+    c = as_matrix(c, 'C', cols=p.shape[0])
+    w = as_matrix(w, 'W', rows=c.shape[0], cols=c.shape[0])
+    # G = P C^T W^-1  <=>  W G^T = C P  (W and P symmetric)
+    return np.linalg.solve(w, c @ p).T
+
+
+@dataclass(frozen=True, eq=False)
+class ObserverMatrices:
+    """
+    Discrete observer ``x_hat+ = phi x_hat + gamma_u u + gamma_y y`` over one period.
+
+    Attributes
+    ----------
+    phi : numpy.ndarray, shape (n, n)
+        State transition of ``A - G C`` over the period.
+    gamma_u : numpy.ndarray, shape (n, m)
+        Effect of the held command.
+    gamma_y : numpy.ndarray, shape (n, p)
+        Effect of the held measurement.
+
+    """
+
+    phi: np.ndarray
+    gamma_u: np.ndarray
+    gamma_y: np.ndarray
+
+    def propagate(self, x_hat: np.ndarray, u: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """
+        Advance the estimate by one period (eq. 1.19 with ``u`` and ``y`` held).
+
+        Parameters
+        ----------
+        x_hat : numpy.ndarray, shape (n,)
+            Estimate at ``t_k``.
+        u : numpy.ndarray, shape (m,)
+            Command held over the period.
+        y : numpy.ndarray, shape (p,)
+            Measurement held over the period.
+
+        Returns
+        -------
+        numpy.ndarray, shape (n,)
+            Estimate at ``t_k+1``.
+
+        """
+        return self.phi @ x_hat + self.gamma_u @ u + self.gamma_y @ y
+
+
+def discretise_observer(a: np.ndarray, b: np.ndarray, g: np.ndarray, c: np.ndarray,
+                        dt: float, method: str = 'zoh') -> ObserverMatrices:
+    """
+    Discretise the observer of eq. 1.19 at the control period.
+
+    Parameters
+    ----------
+    a : numpy.ndarray, shape (n, n)
+        Model system matrix.
+    b : numpy.ndarray, shape (n, m)
+        Model input matrix.
+    g : numpy.ndarray, shape (n, p)
+        Kalman gain of eq. 1.20.
+    c : numpy.ndarray, shape (p, n)
+        Output matrix.
+    dt : float
+        Control period in seconds.
+    method : {'zoh', 'euler'}
+        ``'zoh'``: exact integration with ``u`` and ``y`` held (matrix exponential of the
+        augmented system); ``'euler'``: one forward-Euler step.
+
+    Returns
+    -------
+    ObserverMatrices
+        The discrete observer.
+
+    Raises
+    ------
+    ParameterError
+        If ``method`` is unknown or ``dt`` is not positive.
+
+    """
+    dt = positive_scalar(dt, 'dt')
+    if method not in DISCRETISATIONS:
+        raise ParameterError(f'observer discretisation must be one of {DISCRETISATIONS}, '
+                             f'got {method!r}')
+    a = as_matrix(a, 'A')
+    n = a.shape[0]
+    a = as_matrix(a, 'A', rows=n, cols=n)
+    b = as_matrix(b, 'B', rows=n)
+    c = as_matrix(c, 'C', cols=n)
+    g = as_matrix(g, 'G', rows=n, cols=c.shape[0])
+    m = b.shape[1]
+    a_obs = a - g @ c
+    inputs = np.hstack([b, g])
+    if method == 'euler':
+        phi = np.eye(n) + dt * a_obs
+        gamma = dt * inputs
+    else:
+        width = inputs.shape[1]
+        augmented = np.zeros((n + width, n + width))
+        augmented[:n, :n] = a_obs
+        augmented[:n, n:] = inputs
+        block = expm(augmented * dt)
+        phi = block[:n, :n]
+        gamma = block[:n, n:]
+    return ObserverMatrices(phi=phi, gamma_u=gamma[:, :m], gamma_y=gamma[:, m:])

@@ -1,0 +1,115 @@
+"""
+LQR reference tracking of the paper (eqs. 1.12-1.18).
+
+The model is partitioned as in eq. 1.12 with ``x1 = [omega_r, omega_l]`` (the tracked wheel
+rates) and ``x2 = [tau_r, tau_l]`` (motor torques). The steady state that holds the wheel rates
+at ``x1_ref`` is given by eqs. 1.13-1.14, and the feedback of eq. 1.15 acts on the deviation
+from it (eq. 1.16).
+
+Sign convention: the paper writes ``K = -R^-1 B^T M`` (eq. 1.15) and ``u = K (x_hat - x_ref) +
+u_ref`` (eq. 1.16); :func:`lqr_gain` returns that ``K`` (with the minus sign inside), so the
+closed loop is ``A + B K``.
+"""
+
+from typing import Tuple
+
+from alqg_ros.core.errors import ParameterError
+from alqg_ros.core.validation import ArrayLike, as_array, as_matrix
+import numpy as np
+
+#: State cost of eq. 1.17.
+PAPER_Q = np.diag([50.0, 50.0, 1.0, 1.0])
+#: Input cost of eq. 1.18.
+PAPER_R = np.diag([1e-4, 1e-3])
+
+
+def tracking_feedforward(a: ArrayLike, b: ArrayLike,
+                         x1_ref: ArrayLike) -> Tuple[np.ndarray, np.ndarray]:
+    """
+    Steady state and input that hold the wheel rates at ``x1_ref`` (eqs. 1.13-1.14).
+
+    Parameters
+    ----------
+    a : array_like, shape (4, 4)
+        System matrix with the block structure of eq. 1.9 (``A21 = 0``).
+    b : array_like, shape (4, 2)
+        Input matrix with ``B1 = 0`` and ``B2`` invertible.
+    x1_ref : array_like, shape (2,)
+        Wheel-rate set-points in rad/s.
+
+    Returns
+    -------
+    x_ref : numpy.ndarray, shape (4,)
+        ``[x1_ref, x2_ref]`` with ``x2_ref = -A12^-1 A11 x1_ref`` (eq. 1.13).
+    u_ref : numpy.ndarray, shape (2,)
+        ``u_ref = -B2^-1 A22 x2_ref`` (eq. 1.14).
+
+    Raises
+    ------
+    ParameterError
+        If ``A21`` or ``B1`` is not zero (eqs. 1.13-1.14 do not hold then) or a block is
+        singular.
+
+    """
+    a = as_array(a, 'A', (4, 4))
+    b = as_array(b, 'B', (4, 2))
+    x1 = as_array(x1_ref, 'x1_ref', (2,))
+    if np.any(a[2:, :2] != 0.0) or np.any(b[:2, :] != 0.0):
+        raise ParameterError('eqs. 1.13-1.14 need A21 = 0 and B1 = 0, got '
+                             f'A21 = {a[2:, :2].tolist()}, B1 = {b[:2, :].tolist()}')
+    try:
+        x2 = -np.linalg.solve(a[:2, 2:], a[:2, :2] @ x1)
+        u_ref = -np.linalg.solve(b[2:, :], a[2:, 2:] @ x2)
+    except np.linalg.LinAlgError as error:
+        raise ParameterError(f'A12 or B2 is singular: {error}') from error
+    return np.concatenate([x1, x2]), u_ref
+
+
+def lqr_gain(m: np.ndarray, b: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """
+    LQR feedback gain ``K = -R^-1 B^T M`` of eq. 1.15.
+
+    Parameters
+    ----------
+    m : numpy.ndarray, shape (n, n)
+        Stabilising solution of the control Riccati equation.
+    b : numpy.ndarray, shape (n, m)
+        Input matrix.
+    r : numpy.ndarray, shape (m, m)
+        Input cost, symmetric positive definite.
+
+    Returns
+    -------
+    numpy.ndarray, shape (m, n)
+        The gain, paper sign (the closed loop is ``A + B K``).
+
+    """
+    m = as_matrix(m, 'M')
+    b = as_matrix(b, 'B', rows=m.shape[0])
+    r = as_matrix(r, 'R', rows=b.shape[1], cols=b.shape[1])
+    return -np.linalg.solve(r, b.T @ m)
+
+
+def control_law(k: np.ndarray, x_hat: np.ndarray, x_ref: np.ndarray,
+                u_ref: np.ndarray) -> np.ndarray:
+    """
+    Tracking control ``u = K (x_hat - x_ref) + u_ref`` of eq. 1.16.
+
+    Parameters
+    ----------
+    k : numpy.ndarray, shape (2, 4)
+        Gain of :func:`lqr_gain`.
+    x_hat : numpy.ndarray, shape (4,)
+        State estimate.
+    x_ref : numpy.ndarray, shape (4,)
+        Steady state of :func:`tracking_feedforward`.
+    u_ref : numpy.ndarray, shape (2,)
+        Feedforward input of :func:`tracking_feedforward`.
+
+    Returns
+    -------
+    numpy.ndarray, shape (2,)
+        Motor voltages in volts.
+
+    """
+    return k @ (x_hat - x_ref) + u_ref
