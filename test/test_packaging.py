@@ -50,6 +50,6 @@ def test_ament_index_resolves_the_installed_package(colcon_install):
     share = pathlib.Path(share)
     assert (share / 'package.xml').is_file()
     installed = sorted(p.name for p in (share / 'config').iterdir())
-    expected = sorted(p.name for p in (ROOT / 'config').iterdir() if p.suffix in ('.yaml',
-                                                                                   '.json'))
+    expected = sorted(p.name for p in (ROOT / 'config').iterdir()
+                      if p.suffix in ('.yaml', '.json'))
     assert installed == expected
