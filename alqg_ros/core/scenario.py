@@ -1,0 +1,89 @@
+"""
+One experiment, fully resolved: reference, plant (truth) and controller (model, adapter).
+
+Pure Python and numpy: YAML files are read by :mod:`alqg_ros.experiments.scenario_file`, which
+builds these objects. The defaults are the paper's chapter 2 set-up: a 1 s run at 1 ms steps,
+the 4 Hz square-wave reference and the initial state ``[2.1, 1.5, 0, 0]``.
+"""
+
+from dataclasses import dataclass, field
+import math
+from typing import Optional
+
+from alqg_ros.core.controller import ControllerConfig
+from alqg_ros.core.errors import InputTypeError, ScenarioError
+from alqg_ros.core.plant import PlantConfig
+from alqg_ros.core.reference import SquareWave
+from alqg_ros.core.timebase import step_count
+from alqg_ros.core.validation import positive_scalar
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario:
+    """
+    A complete experiment.
+
+    Parameters
+    ----------
+    name : str
+        Short identifier (file stem of its YAML file), non-empty.
+    description : str
+        One-line description (paper section).
+    duration : float
+        Run length in seconds (the paper: 1 s); the run has ``round(duration / dt)`` steps.
+    dt : float
+        Control period in seconds (the paper: 0.001); must equal ``plant.dt`` and
+        ``controller.dt``.
+    reference : SquareWave
+        Wheel-rate set-points.
+    plant : PlantConfig
+        The truth (constants, parameter schedule, initial state, noise, integrator).
+    controller : ControllerConfig
+        The controller (initial model, costs, Kalman covariances, adapter).
+    source : str, optional
+        Path of the file it was read from, for the record.
+
+    Raises
+    ------
+    ScenarioError
+        If the periods disagree, the duration is not a whole number of periods (to 1e-9
+        relative) or it is shorter than one period.
+
+    """
+
+    name: str
+    description: str = ''
+    duration: float = 1.0
+    dt: float = 0.001
+    reference: SquareWave = field(default_factory=SquareWave)
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    source: Optional[str] = None
+
+    def __post_init__(self) -> None:
+        """Check the types and that the periods and duration agree."""
+        if not isinstance(self.name, str) or not self.name:
+            raise InputTypeError(f'name must be a non-empty string, got {self.name!r}')
+        for attr, kind in (('reference', SquareWave), ('plant', PlantConfig),
+                           ('controller', ControllerConfig)):
+            if not isinstance(getattr(self, attr), kind):
+                raise InputTypeError(f'{attr} must be a {kind.__name__}, '
+                                     f'got {type(getattr(self, attr)).__name__}')
+        dt = positive_scalar(self.dt, 'dt')
+        duration = positive_scalar(self.duration, 'duration')
+        object.__setattr__(self, 'dt', dt)
+        object.__setattr__(self, 'duration', duration)
+        for owner in ('plant', 'controller'):
+            other = getattr(self, owner).dt
+            if other != dt:
+                raise ScenarioError(f'scenario {self.name!r}: {owner}.dt = {other} differs '
+                                    f'from dt = {dt}; they must be equal')
+        steps = duration / dt
+        if steps < 1.0 - 1e-9 or not math.isclose(steps, round(steps), rel_tol=1e-9):
+            raise ScenarioError(f'scenario {self.name!r}: duration = {duration} s must be a '
+                                f'whole number (>= 1) of periods dt = {dt} s, got {steps:g}')
+
+    @property
+    def n_steps(self) -> int:
+        """Number of control steps, ``round(duration / dt)``."""
+        return step_count(self.duration, self.dt)

@@ -1,0 +1,95 @@
+"""
+The offline runner: plant, reference and controller in one loop, no ROS.
+
+Each step ``k = 0 .. N-1`` does exactly what the ROS graph does in lockstep
+(docs/architecture.md): measure ``y_k``, take the set-point ``r_k``, run one controller step
+(adapter, gains, command, observer), record the sample, and integrate the plant over
+``[t_k, t_k+1]`` with ``u_k`` held.
+"""
+
+from typing import Callable, Dict, Optional
+
+import numpy as np
+
+from alqg_ros.core.controller import AdaptiveLqgController
+from alqg_ros.core.errors import InputTypeError
+from alqg_ros.core.plant import Plant
+from alqg_ros.core.run_record import RunRecord, RunRecordBuilder
+from alqg_ros.core.scenario import Scenario
+from alqg_ros.core.timebase import step_time
+
+#: Signature of the progress callback: ``progress(steps_done, steps_total)``.
+ProgressCallback = Callable[[int, int], None]
+
+
+def run_offline(scenario: Scenario, progress: Optional[ProgressCallback] = None,
+                meta: Optional[Dict[str, object]] = None) -> RunRecord:
+    """
+    Run one scenario offline.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The experiment.
+    progress : callable, optional
+        Called as ``progress(k + 1, N)`` after every step (for a progress bar).
+    meta : dict, optional
+        Extra metadata merged into the record's ``meta`` (for example the resolved
+        configuration from :func:`alqg_ros.experiments.scenario_file.scenario_to_dict`).
+
+    Returns
+    -------
+    RunRecord
+        N samples; ``meta`` holds ``scenario``, ``description``, ``source``, ``adapter``,
+        ``n_steps``, ``riccati_fallbacks``, ``riccati_failures``, ``bound_hits_lower`` and
+        ``bound_hits_upper`` (steps at which each parameter was projected onto a bound),
+        ``rk_substeps`` and ``rk_rejected`` of the plant integrator.
+
+    Raises
+    ------
+    InputTypeError
+        If ``scenario`` is not a :class:`Scenario`.
+
+    """
+    if not isinstance(scenario, Scenario):
+        raise InputTypeError(f'scenario must be a Scenario, got {type(scenario).__name__}')
+    dt = scenario.dt
+    n = scenario.n_steps
+    plant = Plant(scenario.plant)
+    controller = AdaptiveLqgController(scenario.controller)
+    builder = RunRecordBuilder(dt, capacity=n)
+    fallbacks = failures = 0
+    hits_lower = np.zeros(3, dtype=int)
+    hits_upper = np.zeros(3, dtype=int)
+    for k in range(n):
+        y = plant.measure()
+        theta_true = plant.true_params()
+        if k == 0:
+            controller.reset(y)
+        r = scenario.reference.value(k, dt)
+        step = controller.step(y, r, theta_true=theta_true)
+        builder.append(step_time(k, dt), x_true=plant.true_state, y=y, x_hat=step.x_hat,
+                       u=step.u, r=r, theta_hat=step.theta, theta_true=theta_true)
+        fallbacks += int(step.riccati_fallback)
+        failures += int(step.riccati_failed)
+        hits_lower += np.asarray(step.at_lower, dtype=int)
+        hits_upper += np.asarray(step.at_upper, dtype=int)
+        plant.step(step.u)
+        if progress is not None:
+            progress(k + 1, n)
+    record_meta: Dict[str, object] = {
+        'scenario': scenario.name,
+        'description': scenario.description,
+        'source': scenario.source,
+        'adapter': scenario.controller.adapter.kind,
+        'n_steps': n,
+        'riccati_fallbacks': fallbacks,
+        'riccati_failures': failures,
+        'bound_hits_lower': hits_lower.tolist(),
+        'bound_hits_upper': hits_upper.tolist(),
+        'rk_substeps': plant.rk_substeps,
+        'rk_rejected': plant.rk_rejected,
+        'runner': 'offline',
+    }
+    record_meta.update(meta or {})
+    return builder.build(meta=record_meta)
