@@ -1,0 +1,485 @@
+"""
+Recorder node: writes the graph's topics to a rosbag2-compatible MCAP bag.
+
+Run it as ``recorder --ros-args -p output_dir:=DIR -p bag_name:=NAME`` (or
+``python -m alqg_ros.ros.recorder_node ...``). It records every topic under ``/alqg/``, plus
+``/clock`` and ``/diagnostics`` (or a ``topics`` list and/or a ``topic_regex``), discovering
+topics as they appear by polling the graph on a timer. Subscriptions are ``raw`` (the CDR bytes
+are written as received, never deserialised) and request what rosbag2 requests: reliable if
+every publisher offers reliable, transient_local if every publisher offers it (so latched
+``/clock`` and reference samples published before discovery are still recorded), and a
+keep_all history by default so the reader queue never drops.
+
+Each message is written with ``log_time`` = receive time (system clock, or ``/clock`` when
+``use_sim_time`` is true, as rosbag2 does), ``publish_time`` = the publisher's source
+timestamp from the message info and ``sequence`` = the publication sequence number.
+
+SIGINT and SIGTERM drain the subscriptions and finish the bag (last chunk, summary, indexes,
+``metadata.yaml``) before the process exits with status 0; a write error (disk full, unwritable
+directory) is logged and the process exits with status 1.
+"""
+
+import importlib
+import re
+import signal
+import sys
+import time
+from typing import Dict, List, Optional, Sequence
+
+from rcl_interfaces.msg import ParameterDescriptor
+import rclpy
+import rclpy.executors
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from alqg_ros.bag.errors import BagError, BagWriteError
+from alqg_ros.bag.metadata import DURATION_INFINITE_NS, QosProfile
+from alqg_ros.bag.writer import BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZE
+from alqg_ros.core.errors import ParameterError
+
+#: Topics recorded when neither ``topics`` nor ``topic_regex`` is set.
+DEFAULT_TOPIC_REGEX = r'/alqg/.*|/clock|/diagnostics'
+
+
+def default_bag_name() -> str:
+    """
+    Return rosbag2's default bag name, ``rosbag2_YYYY_MM_DD-HH_MM_SS``.
+
+    Returns
+    -------
+    str
+        The name (local time).
+
+    """
+    return time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
+
+
+def _duration_ns(duration) -> int:
+    nanoseconds = int(getattr(duration, 'nanoseconds', 0))
+    if nanoseconds <= 0 or nanoseconds >= DURATION_INFINITE_NS:
+        return DURATION_INFINITE_NS if nanoseconds != 0 else 0
+    return nanoseconds
+
+
+def qos_profile_from_rclpy(profile: QoSProfile) -> QosProfile:
+    """
+    Convert an rclpy QoS profile (as ``get_publishers_info_by_topic`` reports it).
+
+    Parameters
+    ----------
+    profile : rclpy.qos.QoSProfile
+        Offered profile.
+
+    Returns
+    -------
+    QosProfile
+        rosbag2's representation (policy names in lower case).
+
+    """
+    def policy(value) -> str:
+        return value.name.lower()
+
+    return QosProfile(
+        history=policy(profile.history), depth=int(profile.depth),
+        reliability=policy(profile.reliability), durability=policy(profile.durability),
+        deadline_ns=_duration_ns(profile.deadline), lifespan_ns=_duration_ns(profile.lifespan),
+        liveliness=policy(profile.liveliness),
+        liveliness_lease_duration_ns=_duration_ns(profile.liveliness_lease_duration),
+        avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
+
+
+def request_qos(offered: Sequence[QoSProfile], history: str, depth: int) -> QoSProfile:
+    """
+    Return the subscription QoS rosbag2 would request for these offers.
+
+    Parameters
+    ----------
+    offered : sequence of rclpy.qos.QoSProfile
+        Publishers' offers (may be empty).
+    history : {'keep_all', 'keep_last'}
+        Reader history.
+    depth : int
+        Reader depth for ``keep_last``.
+
+    Returns
+    -------
+    rclpy.qos.QoSProfile
+        Reliable only if every publisher is reliable; transient_local only if every publisher
+        is (``Rosbag2QoS::adapt_request_to_offers``).
+
+    """
+    reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in offered)
+    latched = bool(offered) and all(
+        p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL if history == 'keep_all' else HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                    else DurabilityPolicy.VOLATILE))
+
+
+def message_class(type_name: str):
+    """
+    Import the Python class of ``pkg/msg/Type``.
+
+    Parameters
+    ----------
+    type_name : str
+        ROS type name.
+
+    Returns
+    -------
+    type
+        The message class.
+
+    """
+    package, namespace, typ = type_name.split('/')
+    return getattr(importlib.import_module(f'{package}.{namespace}'), typ)
+
+
+class RecorderNode(Node):
+    """
+    Record topics into a bag; usable in-process (build it with ``context=``) or as a process.
+
+    Parameters
+    ----------
+    output_dir : str, optional
+        Directory that receives the bag directory (parameter ``output_dir``).
+    bag_name : str, optional
+        Bag name (parameter ``bag_name``; default ``rosbag2_<date-time>``).
+    topics : sequence of str, optional
+        Exact topic names to record (parameter ``topics``).
+    topic_regex : str, optional
+        Regular expression (full match) of topics to record (parameter ``topic_regex``).
+    compression : str, optional
+        ``zstd``, ``lz4`` or ``none`` chunk compression (parameter ``compression``).
+    node_name : str
+        Node name.
+    **node_kwargs
+        Passed to :class:`rclpy.node.Node` (``context=``, ``namespace=``, ...).
+
+    Raises
+    ------
+    ParameterError
+        If ``output_dir`` is empty or a parameter is out of range.
+    BagWriteError
+        If the bag cannot be created.
+
+    Notes
+    -----
+    Constructor arguments override the ROS parameters of the same name. With neither
+    ``topics`` nor ``topic_regex`` the node records :data:`DEFAULT_TOPIC_REGEX`.
+
+    """
+
+    def __init__(self, output_dir: Optional[str] = None, bag_name: Optional[str] = None,
+                 topics: Optional[Sequence[str]] = None, topic_regex: Optional[str] = None,
+                 compression: Optional[str] = None, node_name: str = 'recorder',
+                 **node_kwargs) -> None:
+        """Declare the parameters, create the bag and start discovering topics."""
+        overrides = list(node_kwargs.pop('parameter_overrides', []))
+        given = {'output_dir': output_dir, 'bag_name': bag_name, 'topic_regex': topic_regex,
+                 'compression': compression}
+        for key, value in given.items():
+            if value is not None:
+                overrides.append(Parameter(key, Parameter.Type.STRING, value))
+        if topics is not None:
+            overrides.append(Parameter('topics', Parameter.Type.STRING_ARRAY, list(topics)))
+        super().__init__(node_name, parameter_overrides=overrides, **node_kwargs)
+        declare = self.declare_parameter
+        declare('output_dir', '', ParameterDescriptor(
+            description='directory in which the bag directory <bag_name>/ is created'))
+        declare('bag_name', default_bag_name(), ParameterDescriptor(
+            description='bag directory name; the file is <bag_name>_0.mcap'))
+        declare('topics', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+            description='exact topic names to record (with topic_regex: the union)'))
+        declare('topic_regex', '', ParameterDescriptor(
+            description=f'full-match regex of topics (default if no topics: '
+                        f'{DEFAULT_TOPIC_REGEX})'))
+        declare('compression', 'zstd', ParameterDescriptor(
+            description='MCAP chunk compression: zstd, lz4 or none'))
+        declare('chunk_size', DEFAULT_CHUNK_SIZE, ParameterDescriptor(
+            description='uncompressed bytes per MCAP chunk'))
+        declare('flush_interval', 1.0, ParameterDescriptor(
+            description='close a chunk at the latest this many seconds after it opened'))
+        declare('discovery_period', 0.05, ParameterDescriptor(
+            description='seconds between polls of the graph for new topics'))
+        declare('history', 'keep_all', ParameterDescriptor(
+            description='subscription history: keep_all or keep_last'))
+        declare('depth', 10000, ParameterDescriptor(description='depth for keep_last'))
+        declare('fsync', False, ParameterDescriptor(description='fsync after every chunk'))
+        declare('executor', 'single', ParameterDescriptor(
+            description='single (SingleThreadedExecutor) or events (rclpy EventsExecutor, '
+                        'faster, needs message_info:=false)'))
+        declare('message_info', True, ParameterDescriptor(
+            description='take the message info (publish time, sequence number) with each '
+                        "message; rclpy 7.1's EventsExecutor cannot deliver it"))
+
+        value = self.get_parameter
+        out_dir = value('output_dir').value
+        if not out_dir:
+            raise ParameterError('recorder needs output_dir (a directory for the bag), got ""')
+        self._compression = value('compression').value
+        if self._compression not in COMPRESSIONS:
+            raise ParameterError(f'compression must be one of {sorted(COMPRESSIONS)}, '
+                                 f'got {self._compression!r}')
+        self._history = value('history').value
+        if self._history not in ('keep_all', 'keep_last'):
+            raise ParameterError(f'history must be keep_all or keep_last, got {self._history!r}')
+        self._depth = int(value('depth').value)
+        if self._depth < 1:
+            raise ParameterError(f'depth must be >= 1, got {self._depth}')
+        period = float(value('discovery_period').value)
+        if not period > 0:
+            raise ParameterError(f'discovery_period must be > 0 s, got {period}')
+        topics_param = self.get_parameter_or('topics', Parameter('topics', value=[]))
+        self._topic_list = [t for t in (topics_param.value or []) if t]
+        regex = value('topic_regex').value
+        if not regex and not self._topic_list:
+            regex = DEFAULT_TOPIC_REGEX
+        try:
+            self._regex = re.compile(regex) if regex else None
+        except re.error as error:
+            raise ParameterError(f'topic_regex {regex!r} is not a regular expression: {error}')
+        self._sim_time = bool(value('use_sim_time').value)
+        self._with_info = bool(value('message_info').value)
+        if value('executor').value not in ('single', 'events'):
+            raise ParameterError(
+                f'executor must be single or events, got {value("executor").value!r}')
+        if value('executor').value == 'events' and self._with_info:
+            raise ParameterError('executor:=events cannot deliver message info in rclpy 7.1; '
+                                 'set message_info:=false (publish_time = receive time)')
+        self.writer = BagWriter(out_dir, value('bag_name').value, compression=self._compression,
+                                chunk_size=int(value('chunk_size').value),
+                                flush_interval=float(value('flush_interval').value),
+                                fsync=bool(value('fsync').value))
+        self.bag_dir = self.writer.bag_dir
+        self._recorded: Dict[str, object] = {}
+        self._skipped: Dict[str, str] = {}
+        self.received = 0
+        self.error: Optional[BaseException] = None
+        self._discovery_timer = self.create_timer(period, self.discover)
+        self.get_logger().info(f'recording to {self.writer.path}')
+        self.discover()
+
+    # -- discovery -------------------------------------------------------------------------
+    def wants(self, topic: str) -> bool:
+        """
+        Return whether ``topic`` is selected by the ``topics`` list or the regex.
+
+        Parameters
+        ----------
+        topic : str
+            Topic name.
+
+        Returns
+        -------
+        bool
+            Selected or not.
+
+        """
+        if topic in self._topic_list:
+            return True
+        return bool(self._regex is not None and self._regex.fullmatch(topic))
+
+    def discover(self) -> None:
+        """Subscribe to every selected topic that has appeared since the last poll."""
+        if self.error is not None:
+            return
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._recorded or topic in self._skipped or not self.wants(topic):
+                continue
+            if len(types) != 1:
+                continue  # rosbag2 also waits until a topic has one type
+            type_name = types[0]
+            infos = [i for i in self.get_publishers_info_by_topic(topic)
+                     if i.node_name != self.get_name()]
+            if not infos:
+                continue
+            offered = [i.qos_profile for i in infos]
+            try:
+                cls = message_class(type_name)
+                self.writer.add_topic(topic, type_name,
+                                      [qos_profile_from_rclpy(p) for p in offered])
+            except (ImportError, AttributeError, ValueError, BagError) as error:
+                self._skipped[topic] = str(error)
+                self.get_logger().warning(f'not recording {topic} ({type_name}): {error}')
+                continue
+            self._recorded[topic] = self.create_subscription(
+                cls, topic, self._callback_for(topic),
+                request_qos(offered, self._history, self._depth), raw=True)
+            self.get_logger().info(f'recording {topic} ({type_name})')
+
+    def _callback_for(self, topic: str):
+        writer = self.writer
+        sim_time = self._sim_time
+        clock = self.get_clock()
+
+        def record(data: bytes, publish_time: Optional[int], sequence: int) -> None:
+            if self.error is not None:
+                return
+            now = clock.now().nanoseconds if sim_time else time.time_ns()
+            try:
+                writer.write(topic, data, now, publish_time or now, sequence)
+            except BagError as error:
+                self.error = error
+                self.get_logger().error(f'recording stopped: {error}')
+                return
+            self.received += 1
+
+        if not self._with_info:
+            return lambda data: record(data, None, 0)
+
+        def callback(data: bytes, info) -> None:
+            record(data, info.get('source_timestamp'), info.get('publication_sequence_number'))
+        return callback
+
+    @property
+    def subscribed_topics(self) -> List[str]:
+        """Topics this node subscribes to (and records)."""
+        return list(self._recorded)
+
+    def is_recording(self, topics: Sequence[str]) -> bool:
+        """
+        Return whether every one of ``topics`` is subscribed (for a start-up handshake).
+
+        Parameters
+        ----------
+        topics : sequence of str
+            Topic names.
+
+        Returns
+        -------
+        bool
+            True when all are recorded.
+
+        """
+        return all(t in self._recorded for t in topics)
+
+    # -- shutdown --------------------------------------------------------------------------
+    def close(self) -> dict:
+        """
+        Stop recording and finish the bag (summary, indexes, metadata.yaml).
+
+        Returns
+        -------
+        dict
+            The bag's ``rosbag2_bagfile_information``.
+
+        """
+        if self._discovery_timer is not None:
+            self.destroy_timer(self._discovery_timer)
+            self._discovery_timer = None
+        for sub in self._recorded.values():
+            self.destroy_subscription(sub)
+        self._recorded = dict.fromkeys(self._recorded)
+        if self.writer.failed is not None:
+            raise BagWriteError(f'bag {self.writer.path} is incomplete: {self.writer.failed}')
+        return self.writer.close()
+
+
+def make_executor(kind: str, context=None):
+    """
+    Return the executor the recorder process spins.
+
+    Parameters
+    ----------
+    kind : {'single', 'events'}
+        ``SingleThreadedExecutor`` or ``rclpy.experimental.EventsExecutor``.
+    context : rclpy.context.Context, optional
+        Context.
+
+    Returns
+    -------
+    rclpy.executors.Executor
+        The executor.
+
+    """
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    return rclpy.executors.SingleThreadedExecutor(context=context)
+
+
+def drain(executor, node: RecorderNode, idle_rounds: int = 3, timeout: float = 0.02,
+          deadline: float = 5.0) -> None:
+    """
+    Spin until ``idle_rounds`` consecutive spins deliver no message (or ``deadline`` s pass).
+
+    Parameters
+    ----------
+    executor : rclpy.executors.Executor
+        Executor the node is added to.
+    node : RecorderNode
+        The recorder.
+    idle_rounds : int
+        Quiet spins needed.
+    timeout : float
+        Timeout of each spin, s.
+    deadline : float
+        Upper bound, s.
+
+    """
+    quiet = 0
+    end = time.monotonic() + deadline
+    while quiet < idle_rounds and time.monotonic() < end:
+        before = node.received
+        executor.spin_once(timeout_sec=timeout)
+        quiet = quiet + 1 if node.received == before else 0
+
+
+def main(args: Optional[List[str]] = None) -> int:
+    """
+    Run the recorder until SIGINT or SIGTERM, then finish the bag.
+
+    Parameters
+    ----------
+    args : list of str, optional
+        Command line (default ``sys.argv``), with ``--ros-args -p name:=value``.
+
+    Returns
+    -------
+    int
+        0 on a finished bag, 1 on a write error, 2 on bad parameters.
+
+    """
+    from rclpy.signals import SignalHandlerOptions
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = []
+
+    def request_stop(signum, frame) -> None:
+        stop.append(signum)
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+    try:
+        try:
+            node = RecorderNode()
+        except (ParameterError, BagError) as error:
+            print(f'recorder: {error}', file=sys.stderr)
+            return 1 if isinstance(error, BagWriteError) else 2
+        executor = make_executor(node.get_parameter('executor').value)
+        executor.add_node(node)
+        while not stop and node.error is None:
+            executor.spin_once(timeout_sec=0.1)
+        if node.error is None:
+            drain(executor, node)
+        try:
+            info = node.close()
+        except BagError as error:
+            print(f'recorder: {error}', file=sys.stderr)
+            return 1
+        node.get_logger().info(
+            f'bag {node.bag_dir} finished: {info["message_count"]} messages')
+        executor.shutdown()
+        node.destroy_node()
+        return 0 if node.error is None else 1
+    finally:
+        if rclpy.ok():
+            rclpy.shutdown()
+
+
+if __name__ == '__main__':
+    sys.exit(main())
