@@ -1,0 +1,238 @@
+"""
+Figures of merit of one run, computed from a :class:`~alqg_ros.core.run_record.RunRecord` only.
+
+They work the same on offline runs, live ROS runs and bags. Square-wave edges are found from
+the recorded set-points (a sample ``i`` whose ``r_i`` differs from ``r_i-1``), so nothing about
+the reference generator is assumed. Tracking uses the true wheel rates ``x_true[:, :2]``. The
+definitions are in :data:`METRIC_DEFINITIONS` and docs/metrics.md.
+
+Choices (documented in docs/metrics.md):
+
+- overshoot is measured per wheel and per edge, as the largest excursion beyond the new
+  set-point in the direction of the step, in percent of the step size, until the next edge;
+  no excursion counts as 0 %;
+- steady state is the last :data:`STEADY_FRACTION` (20 %) of every constant-reference segment
+  (the half-periods of the square wave, and the first and last partial segments);
+- settling is entering and staying within :data:`SETTLING_BAND` (5 %) of the step size of the
+  new set-point until the next edge; an edge that never settles counts as the whole segment
+  (so ``settling_time`` is then a lower bound and ``settled_fraction`` < 1).
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Dict, List, Tuple
+
+import numpy as np
+
+from alqg_ros.core.errors import InputTypeError, ShapeError
+from alqg_ros.core.model import PARAM_NAMES
+from alqg_ros.core.run_record import RunRecord
+
+#: Fraction of each constant-reference segment taken as steady state.
+STEADY_FRACTION = 0.2
+#: Settling band, as a fraction of the step size.
+SETTLING_BAND = 0.05
+
+
+@dataclass(frozen=True)
+class MetricDefinition:
+    """
+    What a metric means.
+
+    Attributes
+    ----------
+    definition : str
+        One-line definition.
+    units : str
+        Units of the value.
+
+    """
+
+    definition: str
+    units: str
+
+
+def _param_metrics() -> Dict[str, MetricDefinition]:
+    out = {}
+    for name in PARAM_NAMES:
+        out[f'final_parameter_error_{name}'] = MetricDefinition(
+            f'|{name}_hat - {name}_true| / |{name}_true| at the final sample', '1')
+    for name in PARAM_NAMES:
+        out[f'mean_parameter_error_{name}'] = MetricDefinition(
+            f'mean |{name}_hat - {name}_true| over the run / mean |{name}_true|', '1')
+    return out
+
+
+#: Name -> definition and units of every metric returned by :func:`compute_metrics`.
+METRIC_DEFINITIONS: Dict[str, MetricDefinition] = {
+    'rms_tracking_error': MetricDefinition(
+        'RMS of r - omega_true over the whole run and both wheels', 'rad/s'),
+    'overshoot': MetricDefinition(
+        'largest excursion beyond the new set-point after a square-wave edge, max over edges '
+        'and wheels, in % of the step size', '%'),
+    'steady_state_error': MetricDefinition(
+        'mean |r - omega_true| over the last 20 % of every constant-reference segment, both '
+        'wheels', 'rad/s'),
+    'steady_state_bias': MetricDefinition(
+        'mean of r - omega_true over the same samples (positive: wheels slower than the '
+        'set-point)', 'rad/s'),
+    'settling_time': MetricDefinition(
+        'time after an edge until omega_true stays within 5 % of the step size of the new '
+        'set-point, max over edges and wheels', 's'),
+    'settled_fraction': MetricDefinition(
+        'fraction of (edge, wheel) pairs that settle before the next edge', '1'),
+    'rms_estimation_error_rates': MetricDefinition(
+        'RMS of x_hat - x_true over the wheel rates, whole run', 'rad/s'),
+    'rms_estimation_error_torques': MetricDefinition(
+        'RMS of x_hat - x_true over the motor torques, whole run', 'N m'),
+    **_param_metrics(),
+    'peak_voltage': MetricDefinition('max |u| over the run and both motors', 'V'),
+    'rms_voltage': MetricDefinition('RMS of u over the run and both motors', 'V'),
+}
+
+
+def edges(record: RunRecord) -> List[int]:
+    """
+    Return the sample indices at which the set-point changes.
+
+    Parameters
+    ----------
+    record : RunRecord
+        The run.
+
+    Returns
+    -------
+    list of int
+        Every ``i >= 1`` with ``r_i != r_i-1`` (in either wheel).
+
+    """
+    r = record.r
+    if r.shape[0] < 2:
+        return []
+    changed = np.any(r[1:] != r[:-1], axis=1)
+    return (np.flatnonzero(changed) + 1).tolist()
+
+
+def segments(record: RunRecord) -> List[Tuple[int, int]]:
+    """
+    Return the constant-reference segments ``[start, stop)`` of a run.
+
+    Parameters
+    ----------
+    record : RunRecord
+        The run.
+
+    Returns
+    -------
+    list of tuple of int
+        Segments that cover ``0 .. N`` between consecutive edges.
+
+    """
+    bounds = [0] + edges(record) + [record.n_steps]
+    return [(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+
+def _rms(values: np.ndarray) -> float:
+    return float(math.sqrt(np.mean(np.square(values)))) if values.size else math.nan
+
+
+def _step_metrics(record: RunRecord) -> Dict[str, float]:
+    """Overshoot and settling after every edge, per wheel."""
+    omega = record.x_true[:, :2]
+    r = record.r
+    bounds = edges(record) + [record.n_steps]
+    overshoots = []
+    settling = []
+    settled = 0
+    for start, stop in zip(bounds[:-1], bounds[1:]):
+        for wheel in range(2):
+            step = r[start, wheel] - r[start - 1, wheel]
+            if step == 0.0:
+                continue
+            size = abs(step)
+            excursion = (omega[start:stop, wheel] - r[start, wheel]) * math.copysign(1.0, step)
+            overshoots.append(max(0.0, float(excursion.max())) / size * 100.0)
+            outside = np.abs(omega[start:stop, wheel] - r[start, wheel]) > SETTLING_BAND * size
+            if outside[-1]:
+                settling.append((stop - start) * record.dt)
+            else:
+                settled += 1
+                last_out = np.flatnonzero(outside)
+                # omega at sample start + j is inside from j on; time since the edge is j dt.
+                first_in = 0 if last_out.size == 0 else int(last_out[-1]) + 1
+                settling.append(first_in * record.dt)
+    return {
+        'overshoot': max(overshoots) if overshoots else math.nan,
+        'settling_time': max(settling) if settling else math.nan,
+        'settled_fraction': settled / len(settling) if settling else math.nan,
+    }
+
+
+def _steady_metrics(record: RunRecord) -> Dict[str, float]:
+    rows = []
+    for start, stop in segments(record):
+        count = max(1, int(math.ceil(STEADY_FRACTION * (stop - start))))
+        rows.append(np.arange(stop - count, stop))
+    index = np.concatenate(rows) if rows else np.zeros(0, dtype=int)
+    error = record.r[index] - record.x_true[index, :2]
+    return {
+        'steady_state_error': float(np.mean(np.abs(error))) if error.size else math.nan,
+        'steady_state_bias': float(np.mean(error)) if error.size else math.nan,
+    }
+
+
+def _parameter_metrics(record: RunRecord) -> Dict[str, float]:
+    out = {}
+    error = np.abs(record.theta_hat - record.theta_true)
+    for i, name in enumerate(PARAM_NAMES):
+        truth_final = abs(float(record.theta_true[-1, i]))
+        out[f'final_parameter_error_{name}'] = (
+            float(error[-1, i]) / truth_final if truth_final > 0.0 else math.nan)
+    for i, name in enumerate(PARAM_NAMES):
+        scale = float(np.mean(np.abs(record.theta_true[:, i])))
+        out[f'mean_parameter_error_{name}'] = (
+            float(np.mean(error[:, i])) / scale if scale > 0.0 else math.nan)
+    return out
+
+
+def compute_metrics(record: RunRecord) -> Dict[str, float]:
+    """
+    Compute every metric of :data:`METRIC_DEFINITIONS` for one run.
+
+    Parameters
+    ----------
+    record : RunRecord
+        The run (offline, live or from a bag), at least one sample.
+
+    Returns
+    -------
+    dict of str to float
+        One value per metric, in the order of :data:`METRIC_DEFINITIONS`; NaN where a metric
+        is undefined (no edge for overshoot and settling; a true parameter of 0 for its
+        relative error).
+
+    Raises
+    ------
+    InputTypeError
+        If ``record`` is not a RunRecord.
+    ShapeError
+        If it has no samples.
+
+    """
+    if not isinstance(record, RunRecord):
+        raise InputTypeError(f'record must be a RunRecord, got {type(record).__name__}')
+    if record.n_steps < 1:
+        raise ShapeError('record must hold at least one sample, got 0')
+    tracking = record.r - record.x_true[:, :2]
+    estimation = record.x_hat - record.x_true
+    values = {
+        'rms_tracking_error': _rms(tracking),
+        **_step_metrics(record),
+        **_steady_metrics(record),
+        'rms_estimation_error_rates': _rms(estimation[:, :2]),
+        'rms_estimation_error_torques': _rms(estimation[:, 2:]),
+        **_parameter_metrics(record),
+        'peak_voltage': float(np.max(np.abs(record.u))),
+        'rms_voltage': _rms(record.u),
+    }
+    return {name: float(values[name]) for name in METRIC_DEFINITIONS}
