@@ -1,0 +1,301 @@
+"""
+The controller node: Kalman filter, adapter, Riccati updates and control law of the core.
+
+It pairs the measurement ``alqg/joint_states`` and the set-point ``alqg/reference`` of the same
+stamp ``t_k`` and calls :meth:`AdaptiveLqgController.step` once per step (``reset(y_0)`` first
+at ``k = 0``, as :func:`alqg_ros.core.simulation.run_offline` does), then publishes, in one
+callback: ``alqg/state_estimate`` (x_hat_k, stamp t_k), ``alqg/command`` ``[u_r, u_l]`` in V,
+``alqg/param_estimates`` ``[k_f, k_bw_r, k_bw_l]`` and ``alqg/params`` (a DiagnosticArray whose
+key/values are the estimates, written with ``repr`` so they are exact, and counters).
+
+The diagnostic level is WARN while an estimate sits on a bound, at a step where a Riccati
+fallback was needed, or for one simulated second after an input was rejected; ERROR when a
+Riccati equation failed (the last good gains are kept).
+
+Bad input (wrong length, NaN, inf, absurd magnitudes, wrong joint names) is rejected, counted,
+logged (throttled) and never reaches the core. A measurement older than the last one processed
+is dropped as stale; a measurement at ``t = 0`` restarts the controller (a new run), and a
+controller started in the middle of a run initialises itself from the first measurement it
+receives, so a restarted controller takes over.
+
+Runtime changes of ``adapter.gamma``, ``adapter.lower`` and ``adapter.upper`` rebuild the
+adapter (the estimates are kept); inconsistent values are refused with the core's reason.
+"""
+
+from dataclasses import replace
+import sys
+from typing import Any, Dict, List, Optional
+
+import numpy as np
+from rclpy.node import Node
+
+from alqg_ros.core.adapters import make_adapter
+from alqg_ros.core.controller import AdaptiveLqgController, ControllerStep
+from alqg_ros.core.errors import AlqgError, ParameterError
+from alqg_ros.core.model import PARAM_NAMES
+from alqg_ros.core.timebase import step_count, step_from_stamp_ns
+from alqg_ros.ros import conversions
+from alqg_ros.ros.node_common import run_node, ThrottledLog, use_sim_time_by_default
+from alqg_ros.ros.parameters import (adapter_config, CONTROLLER_PARAMETERS,
+                                     controller_config, declare_node_parameters)
+from alqg_ros.ros.qos import qos, topic
+
+#: Name of the status in ``alqg/params``.
+STATUS_NAME = 'alqg/controller'
+
+
+class ControllerNode(Node):
+    """
+    ROS node around :class:`alqg_ros.core.controller.AdaptiveLqgController`.
+
+    Parameters
+    ----------
+    node_name : str
+        Node name (default ``controller``).
+    **kwargs
+        Passed to :class:`rclpy.node.Node`.
+
+    Raises
+    ------
+    ParameterError
+        If a parameter is out of range or the core refuses the configuration.
+
+    """
+
+    def __init__(self, node_name: str = 'controller', **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        use_sim_time_by_default(self)
+        self._values = declare_node_parameters(self, CONTROLLER_PARAMETERS,
+                                               self._on_parameters)
+        try:
+            self._controller = AdaptiveLqgController(controller_config(self._values))
+        except AlqgError as error:
+            raise ParameterError(f'node {self.get_name()!r}: {error}') from error
+        self._dt = float(self._values['dt'])
+        self._warn_steps = max(1, step_count(1.0, self._dt))
+        self._log = ThrottledLog(self.get_logger())
+        self._oracle = self._values['adapter.kind'] == 'oracle'
+
+        self._pub_command = self.create_publisher(conversions.Float64MultiArray,
+                                                  topic('command'), qos('command'))
+        self._pub_estimate = self.create_publisher(conversions.JointState,
+                                                   topic('state_estimate'),
+                                                   qos('state_estimate'))
+        self._pub_params = self.create_publisher(conversions.DiagnosticArray, topic('params'),
+                                                 qos('params'))
+        self._pub_theta = self.create_publisher(conversions.Float64MultiArray,
+                                                topic('param_estimates'),
+                                                qos('param_estimates'))
+        self.create_subscription(conversions.JointState, topic('joint_states'),
+                                 self._on_measurement, qos('joint_states'))
+        self.create_subscription(conversions.JointState, topic('reference'),
+                                 self._on_reference, qos('reference'))
+        if self._oracle:
+            # The oracle adapter needs the truth: pair ground-truth params with the stamps of
+            # the ground-truth joint states, which the plant publishes in the same callback.
+            self._truth_stamps: List[int] = []
+            self._truth_values: List[np.ndarray] = []
+            self._truth: Dict[int, np.ndarray] = {}
+            self.create_subscription(conversions.JointState, topic('ground_truth'),
+                                     self._on_truth_stamp, qos('ground_truth'))
+            self.create_subscription(conversions.Float64MultiArray,
+                                     topic('ground_truth_params'), self._on_truth_params,
+                                     qos('ground_truth_params'))
+
+        self._measurements: Dict[int, np.ndarray] = {}
+        self._references: Dict[int, np.ndarray] = {}
+        self._last_stamp: Optional[int] = None
+        self._last_reject_k: Optional[int] = None
+        self.counters: Dict[str, int] = {
+            'steps': 0, 'rejected_measurements': 0, 'rejected_references': 0,
+            'stale_measurements': 0, 'riccati_fallbacks': 0, 'riccati_failures': 0,
+            'bound_hits': 0, 'restarts': 0}
+        self.last_step: Optional[ControllerStep] = None
+
+    # ----------------------------------------------------------------------------------------
+    @property
+    def controller(self) -> AdaptiveLqgController:
+        """The core controller."""
+        return self._controller
+
+    def _on_parameters(self, changes: Dict[str, Any]) -> Optional[str]:
+        """Rebuild the adapter on a runtime change of its gains or bounds; refuse bad sets."""
+        adapter_keys = {'adapter.gamma', 'adapter.lower', 'adapter.upper'}
+        candidate = dict(self._values)
+        candidate.update(changes)
+        if adapter_keys & set(changes) and hasattr(self, '_controller'):
+            try:
+                config = adapter_config(candidate, self._controller.config.adapter)
+                adapter = make_adapter(config)
+            except AlqgError as error:
+                return f'refused: {error}'
+            self._set_adapter(config, adapter)
+            self.get_logger().info(f'adapter updated: {sorted(adapter_keys & set(changes))}')
+        self._values = candidate
+        return None
+
+    def _set_adapter(self, config: Any, adapter: Any) -> None:
+        """Swap the controller's adapter, keeping the current estimates."""
+        controller = self._controller
+        setter = getattr(controller, 'set_adapter', None)
+        if setter is not None:
+            setter(config)
+            return
+        # The core has no public setter yet: replace its adapter in place (estimates kept).
+        controller.config = replace(controller.config, adapter=config)
+        controller._adapter = adapter
+        if controller.initialised:
+            adapter.reset(controller.theta)
+
+    # ----------------------------------------------------------------------------------------
+    def _reject(self, key: str, stamp: Optional[int], error: Exception) -> None:
+        """Count and log (throttled) a rejected input."""
+        self.counters[key] += 1
+        self._last_reject_k = self._controller.k
+        self._log.warn(key, f'{key.replace("_", " ")[:-1]} rejected: {error}')
+
+    def _on_measurement(self, msg: conversions.JointState) -> None:
+        """Store a measurement and run the step if its set-point is there."""
+        try:
+            stamp, y = conversions.state_from_joint_state(
+                msg, 'joint_states', self._values['max_rate'], self._values['max_torque'])
+        except AlqgError as error:
+            self._reject('rejected_measurements', None, error)
+            return
+        if stamp == 0 and self._last_stamp is not None:
+            # a new run (plant restarted): start again
+            self.counters['restarts'] += 1
+            self.get_logger().info('measurement at t = 0: a new run, restarting')
+            self._last_stamp = None
+            self._measurements.clear()
+        if self._last_stamp is not None and stamp <= self._last_stamp:
+            self.counters['stale_measurements'] += 1
+            self._log.warn('stale', f'measurement at {stamp} ns is not newer than '
+                                    f'{self._last_stamp} ns: dropped')
+            return
+        self._measurements[stamp] = y
+        self._try_steps()
+
+    def _on_reference(self, msg: conversions.JointState) -> None:
+        """Store a set-point by stamp and run a waiting step."""
+        try:
+            stamp, r = conversions.setpoint_from_joint_state(msg, 'reference',
+                                                             self._values['max_rate'])
+        except AlqgError as error:
+            self._reject('rejected_references', None, error)
+            return
+        self._references[stamp] = r
+        if self._measurements:
+            self._try_steps()
+
+    def _on_truth_stamp(self, msg: conversions.JointState) -> None:
+        """Oracle only: remember the stamp of a ground-truth message."""
+        self._truth_stamps.append(conversions.ns_from_stamp(msg.header.stamp))
+        self._pair_truth()
+
+    def _on_truth_params(self, msg: conversions.Float64MultiArray) -> None:
+        """Oracle only: remember the true parameters."""
+        try:
+            self._truth_values.append(conversions.array_from_message(msg, 3, 'ground_truth'))
+        except AlqgError as error:
+            self._log.warn('truth', f'ground truth rejected: {error}')
+            self._truth_stamps = self._truth_stamps[1:]
+            return
+        self._pair_truth()
+
+    def _pair_truth(self) -> None:
+        """Pair the i-th ground-truth stamp with the i-th parameter vector."""
+        while self._truth_stamps and self._truth_values:
+            self._truth[self._truth_stamps.pop(0)] = self._truth_values.pop(0)
+        if self._measurements:
+            self._try_steps()
+
+    def _try_steps(self) -> None:
+        """Run every waiting step whose set-point (and truth, for the oracle) has arrived."""
+        for stamp in sorted(self._measurements):
+            if stamp not in self._references:
+                return
+            if self._oracle and stamp not in self._truth:
+                return
+            y = self._measurements.pop(stamp)
+            r = self._references.pop(stamp)
+            theta_true = self._truth.pop(stamp) if self._oracle else None
+            self._step(stamp, y, r, theta_true)
+            for old in [s for s in self._references if s < stamp]:
+                del self._references[old]
+            if self._oracle:
+                for old in [s for s in self._truth if s < stamp]:
+                    del self._truth[old]
+
+    def _step(self, stamp: int, y: np.ndarray, r: np.ndarray,
+              theta_true: Optional[np.ndarray]) -> None:
+        """One core step, then publish estimate, command, estimates and diagnostics."""
+        controller = self._controller
+        if stamp == 0 or not controller.initialised:
+            controller.reset(y)
+            if stamp != 0:
+                self.get_logger().info(
+                    f'initialised from the measurement at step '
+                    f'{step_from_stamp_ns(stamp, self._dt)} (joined a running plant)')
+        step = controller.step(y, r, theta_true=theta_true)
+        self._last_stamp = stamp
+        self.last_step = step
+        self.counters['steps'] += 1
+        self.counters['riccati_fallbacks'] += int(step.riccati_fallback)
+        self.counters['riccati_failures'] += int(step.riccati_failed)
+        on_bound = bool(np.any(step.at_lower) or np.any(step.at_upper))
+        self.counters['bound_hits'] += int(on_bound)
+        self._pub_estimate.publish(conversions.state_message(stamp, step.x_hat))
+        self._pub_command.publish(conversions.array_message(step.u))
+        self._pub_theta.publish(conversions.array_message(step.theta))
+        self._pub_params.publish(self._diagnostics(stamp, step, on_bound))
+
+    def _diagnostics(self, stamp: int, step: ControllerStep, on_bound: bool) -> Any:
+        """Build the ``alqg/params`` DiagnosticArray of a step."""
+        problems = []
+        level = conversions.LEVEL_OK
+        if step.riccati_failed:
+            level = conversions.LEVEL_ERROR
+            problems.append('Riccati failed: last good gains kept')
+        if step.riccati_fallback:
+            level = max(level, conversions.LEVEL_WARN)
+            problems.append('Riccati fallback')
+        if on_bound:
+            level = max(level, conversions.LEVEL_WARN)
+            names = [n for n, lo, hi in zip(PARAM_NAMES, step.at_lower, step.at_upper)
+                     if lo or hi]
+            problems.append('estimate on a bound: ' + ', '.join(names))
+        if (self._last_reject_k is not None
+                and self._controller.k - self._last_reject_k <= self._warn_steps):
+            level = max(level, conversions.LEVEL_WARN)
+            problems.append('inputs rejected')
+        values: Dict[str, object] = {name: float(v) for name, v in zip(PARAM_NAMES, step.theta)}
+        values.update({'step': step.k,
+                       'at_lower': ','.join(n for n, f in zip(PARAM_NAMES, step.at_lower) if f),
+                       'at_upper': ','.join(n for n, f in zip(PARAM_NAMES, step.at_upper) if f)})
+        values.update(self.counters)
+        status = conversions.diagnostic_status(
+            STATUS_NAME, level, '; '.join(problems) if problems else 'ok', values)
+        return conversions.diagnostic_array(stamp, [status])
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """
+    Run the controller node (``ros2 run alqg_ros controller --ros-args ...``).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command line (default ``sys.argv``).
+
+    Returns
+    -------
+    int
+        0 when stopped, 2 on a configuration error, 1 on a failure.
+
+    """
+    return run_node(ControllerNode, argv, 'controller')
+
+
+if __name__ == '__main__':
+    sys.exit(main())

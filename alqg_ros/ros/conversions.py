@@ -1,0 +1,512 @@
+"""
+Pure conversions between ROS messages and the core's numpy arrays.
+
+Every function here is free of node state so that it can be unit-tested without a ROS graph.
+Readers (``*_from_*``) validate what they read and raise the classes of
+:mod:`alqg_ros.core.errors` with a message naming what was expected and what was found; the
+nodes catch them, count the rejection and log it. Writers copy float64 values unchanged, so a
+value that crosses DDS arrives bit-identical (CDR carries IEEE doubles).
+"""
+
+from typing import Dict, Iterable, Optional, Sequence, Tuple
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import TwistStamped
+import numpy as np
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from alqg_ros.core.errors import InputTypeError, NonFiniteError, ParameterError, ShapeError
+from alqg_ros.core.timebase import NANOSECONDS_PER_SECOND
+
+#: Joint names of the two wheels, in the order of the state vector (right, left).
+JOINT_NAMES = ('right_wheel_joint', 'left_wheel_joint')
+
+#: Diagnostic levels (diagnostic_msgs/DiagnosticStatus) as Python ints.
+LEVEL_OK = int.from_bytes(DiagnosticStatus.OK, 'little')
+LEVEL_WARN = int.from_bytes(DiagnosticStatus.WARN, 'little')
+LEVEL_ERROR = int.from_bytes(DiagnosticStatus.ERROR, 'little')
+LEVEL_STALE = int.from_bytes(DiagnosticStatus.STALE, 'little')
+
+
+def stamp_from_ns(stamp_ns: int) -> Time:
+    """
+    Build a ``builtin_interfaces/Time`` from integer nanoseconds.
+
+    Parameters
+    ----------
+    stamp_ns : int
+        Nanoseconds since the start of the run, ``>= 0``.
+
+    Returns
+    -------
+    builtin_interfaces.msg.Time
+        The stamp (``sec``, ``nanosec``) holding exactly ``stamp_ns``.
+
+    Raises
+    ------
+    InputTypeError
+        If ``stamp_ns`` is not an integer.
+    ParameterError
+        If ``stamp_ns`` is negative.
+
+    """
+    if isinstance(stamp_ns, bool) or not isinstance(stamp_ns, (int, np.integer)):
+        raise InputTypeError(f'stamp_ns must be an integer, got {type(stamp_ns).__name__}')
+    if stamp_ns < 0:
+        raise ParameterError(f'stamp_ns must be >= 0, got {stamp_ns}')
+    sec, nanosec = divmod(int(stamp_ns), NANOSECONDS_PER_SECOND)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def ns_from_stamp(stamp: Time) -> int:
+    """
+    Return the integer nanoseconds of a ``builtin_interfaces/Time``.
+
+    Parameters
+    ----------
+    stamp : builtin_interfaces.msg.Time
+        A stamp.
+
+    Returns
+    -------
+    int
+        ``sec * 1e9 + nanosec`` computed with integers.
+
+    """
+    return int(stamp.sec) * NANOSECONDS_PER_SECOND + int(stamp.nanosec)
+
+
+def clock_message(stamp_ns: int) -> Clock:
+    """
+    Build the ``/clock`` message of a step.
+
+    Parameters
+    ----------
+    stamp_ns : int
+        Simulated time in nanoseconds.
+
+    Returns
+    -------
+    rosgraph_msgs.msg.Clock
+        The clock message.
+
+    """
+    return Clock(clock=stamp_from_ns(stamp_ns))
+
+
+def _finite_vector(values: Sequence[float], name: str, length: int,
+                   limit: Optional[float] = None) -> np.ndarray:
+    """Check that ``values`` holds ``length`` finite floats (below ``limit`` in size)."""
+    try:
+        array = np.asarray(values, dtype=np.float64)
+    except (TypeError, ValueError) as error:
+        raise InputTypeError(f'{name} must hold {length} numbers, got '
+                             f'{type(values).__name__}') from error
+    if array.shape != (length,):
+        raise ShapeError(f'{name} must hold {length} values, got {array.size}')
+    if not np.all(np.isfinite(array)):
+        raise NonFiniteError(f'{name} must be finite, got {array.tolist()}')
+    if limit is not None and np.any(np.abs(array) > limit):
+        raise ParameterError(f'{name} must lie within +-{limit!r}, got {array.tolist()}')
+    return array
+
+
+def joint_state_message(stamp_ns: int, velocity: Sequence[float],
+                        effort: Sequence[float],
+                        position: Optional[Sequence[float]] = None,
+                        frame_id: str = '') -> JointState:
+    """
+    Build a wheel ``sensor_msgs/JointState``.
+
+    Parameters
+    ----------
+    stamp_ns : int
+        Stamp ``k * dt_ns`` of the step.
+    velocity : sequence of float, shape (2,)
+        Wheel rates ``[omega_r, omega_l]`` in rad/s (or set-points for the reference topic).
+    effort : sequence of float, shape (2,) or (0,)
+        Motor torques ``[tau_r, tau_l]`` in N m; empty for set-points.
+    position : sequence of float, optional
+        Integrated wheel angles in rad; omitted (empty) when not given.
+    frame_id : str
+        Header frame.
+
+    Returns
+    -------
+    sensor_msgs.msg.JointState
+        The message with the joint names of :data:`JOINT_NAMES`.
+
+    """
+    msg = JointState()
+    msg.header.stamp = stamp_from_ns(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.name = list(JOINT_NAMES)
+    msg.velocity = [float(v) for v in velocity]
+    msg.effort = [float(e) for e in effort]
+    msg.position = [] if position is None else [float(p) for p in position]
+    return msg
+
+
+def state_message(stamp_ns: int, x: Sequence[float],
+                  position: Optional[Sequence[float]] = None) -> JointState:
+    """
+    Build a JointState from a state ``x = [omega_r, omega_l, tau_r, tau_l]``.
+
+    Parameters
+    ----------
+    stamp_ns : int
+        Stamp of the step.
+    x : sequence of float, shape (4,)
+        State (measured, true or estimated).
+    position : sequence of float, optional
+        Integrated wheel angles.
+
+    Returns
+    -------
+    sensor_msgs.msg.JointState
+        velocity = ``x[:2]``, effort = ``x[2:]``.
+
+    """
+    return joint_state_message(stamp_ns, (x[0], x[1]), (x[2], x[3]), position)
+
+
+def _check_names(msg: JointState, name: str) -> None:
+    """Check that the joint names, when given, are the two wheels in order."""
+    if len(msg.name) and tuple(msg.name) != JOINT_NAMES:
+        raise ShapeError(f'{name} joint names must be {list(JOINT_NAMES)}, '
+                         f'got {list(msg.name)}')
+
+
+def state_from_joint_state(msg: JointState, name: str = 'joint_states',
+                           rate_limit: Optional[float] = None,
+                           torque_limit: Optional[float] = None) -> Tuple[int, np.ndarray]:
+    """
+    Read a measured (or true, or estimated) state from a JointState.
+
+    Parameters
+    ----------
+    msg : sensor_msgs.msg.JointState
+        Two wheel joints; velocity and effort of length 2.
+    name : str
+        Topic name used in error messages.
+    rate_limit, torque_limit : float, optional
+        Largest plausible magnitude of a wheel rate (rad/s) and of a torque (N m); larger
+        values are rejected as absurd.
+
+    Returns
+    -------
+    stamp_ns : int
+        The stamp in nanoseconds.
+    x : numpy.ndarray, shape (4,)
+        ``[omega_r, omega_l, tau_r, tau_l]``.
+
+    Raises
+    ------
+    ShapeError
+        If names or array lengths are wrong.
+    NonFiniteError
+        If a value is NaN or infinite.
+    ParameterError
+        If a value exceeds its limit.
+
+    """
+    _check_names(msg, name)
+    velocity = _finite_vector(msg.velocity, f'{name}.velocity', 2, rate_limit)
+    effort = _finite_vector(msg.effort, f'{name}.effort', 2, torque_limit)
+    return ns_from_stamp(msg.header.stamp), np.concatenate((velocity, effort))
+
+
+def setpoint_from_joint_state(msg: JointState, name: str = 'reference',
+                              rate_limit: Optional[float] = None) -> Tuple[int, np.ndarray]:
+    """
+    Read a wheel-rate set-point from a JointState (velocity field).
+
+    Parameters
+    ----------
+    msg : sensor_msgs.msg.JointState
+        Two wheel joints; velocity of length 2.
+    name : str
+        Topic name used in error messages.
+    rate_limit : float, optional
+        Largest plausible set-point magnitude in rad/s.
+
+    Returns
+    -------
+    stamp_ns : int
+        The stamp in nanoseconds.
+    r : numpy.ndarray, shape (2,)
+        ``[omega_r_ref, omega_l_ref]``.
+
+    Raises
+    ------
+    ShapeError, NonFiniteError, ParameterError
+        As :func:`state_from_joint_state`.
+
+    """
+    _check_names(msg, name)
+    r = _finite_vector(msg.velocity, f'{name}.velocity', 2, rate_limit)
+    return ns_from_stamp(msg.header.stamp), r
+
+
+def array_message(values: Iterable[float]) -> Float64MultiArray:
+    """
+    Build a ``std_msgs/Float64MultiArray`` holding ``values`` unchanged.
+
+    Parameters
+    ----------
+    values : iterable of float
+        The values.
+
+    Returns
+    -------
+    std_msgs.msg.Float64MultiArray
+        The message (no layout, as ros2_control's forward command controllers expect).
+
+    """
+    return Float64MultiArray(data=[float(v) for v in values])
+
+
+def array_from_message(msg: Float64MultiArray, length: int, name: str,
+                       limit: Optional[float] = None) -> np.ndarray:
+    """
+    Read and check a ``Float64MultiArray`` of a known length.
+
+    Parameters
+    ----------
+    msg : std_msgs.msg.Float64MultiArray
+        The message.
+    length : int
+        Required number of values.
+    name : str
+        Topic name used in error messages.
+    limit : float, optional
+        Largest allowed magnitude of each value.
+
+    Returns
+    -------
+    numpy.ndarray, shape (length,)
+        The values.
+
+    Raises
+    ------
+    ShapeError, NonFiniteError, ParameterError
+        If the length is wrong, a value is not finite or exceeds ``limit``.
+
+    """
+    return _finite_vector(msg.data, name, length, limit)
+
+
+def command_from_message(msg: Float64MultiArray, max_voltage: float) -> np.ndarray:
+    """
+    Read a voltage command ``[u_r, u_l]``.
+
+    Parameters
+    ----------
+    msg : std_msgs.msg.Float64MultiArray
+        Two voltages in V.
+    max_voltage : float
+        Largest plausible magnitude; anything larger is rejected as absurd (never clamped).
+
+    Returns
+    -------
+    numpy.ndarray, shape (2,)
+        The command.
+
+    Raises
+    ------
+    ShapeError, NonFiniteError, ParameterError
+        If the command is of the wrong length, not finite or absurd.
+
+    """
+    return array_from_message(msg, 2, 'command', max_voltage)
+
+
+def twist_message(stamp_ns: int, linear: float, angular: float,
+                  frame_id: str = 'base_link') -> TwistStamped:
+    """
+    Build a body ``geometry_msgs/TwistStamped`` (x forward, z yaw).
+
+    Parameters
+    ----------
+    stamp_ns : int
+        Stamp of the step.
+    linear : float
+        Forward speed in m/s.
+    angular : float
+        Yaw rate in rad/s.
+    frame_id : str
+        Header frame.
+
+    Returns
+    -------
+    geometry_msgs.msg.TwistStamped
+        The twist.
+
+    """
+    msg = TwistStamped()
+    msg.header.stamp = stamp_from_ns(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.twist.linear.x = float(linear)
+    msg.twist.angular.z = float(angular)
+    return msg
+
+
+def twist_from_message(msg: TwistStamped, linear_limit: Optional[float] = None,
+                       angular_limit: Optional[float] = None) -> Tuple[float, float]:
+    """
+    Read forward speed and yaw rate from a TwistStamped (as diff_drive_controller does).
+
+    Parameters
+    ----------
+    msg : geometry_msgs.msg.TwistStamped
+        The velocity command; only ``linear.x`` and ``angular.z`` are used.
+    linear_limit, angular_limit : float, optional
+        Largest accepted magnitudes.
+
+    Returns
+    -------
+    linear : float
+        Forward speed in m/s.
+    angular : float
+        Yaw rate in rad/s.
+
+    Raises
+    ------
+    NonFiniteError, ParameterError
+        If a value is not finite or exceeds its limit.
+
+    """
+    linear = _finite_vector([msg.twist.linear.x], 'cmd_vel.linear.x', 1, linear_limit)[0]
+    angular = _finite_vector([msg.twist.angular.z], 'cmd_vel.angular.z', 1, angular_limit)[0]
+    return float(linear), float(angular)
+
+
+def diagnostic_status(name: str, level: int, message: str, values: Dict[str, object],
+                      hardware_id: str = 'alqg_ros') -> DiagnosticStatus:
+    """
+    Build one ``DiagnosticStatus``; floats are written with ``repr`` so they are exact.
+
+    Parameters
+    ----------
+    name : str
+        Status name (for example ``'alqg/controller'``).
+    level : int
+        One of :data:`LEVEL_OK`, :data:`LEVEL_WARN`, :data:`LEVEL_ERROR`.
+    message : str
+        Human-readable summary.
+    values : dict
+        Key -> value; floats use ``repr`` (shortest round-trip form), others ``str``.
+    hardware_id : str
+        Hardware id field.
+
+    Returns
+    -------
+    diagnostic_msgs.msg.DiagnosticStatus
+        The status.
+
+    Raises
+    ------
+    ParameterError
+        If ``level`` is not a diagnostic level.
+
+    """
+    if level not in (LEVEL_OK, LEVEL_WARN, LEVEL_ERROR, LEVEL_STALE):
+        raise ParameterError(f'level must be 0 (OK), 1 (WARN), 2 (ERROR) or 3 (STALE), '
+                             f'got {level!r}')
+    status = DiagnosticStatus()
+    status.level = bytes([level])
+    status.name = name
+    status.message = message
+    status.hardware_id = hardware_id
+    status.values = [KeyValue(key=key, value=format_value(value)) for key, value in values.items()]
+    return status
+
+
+def format_value(value: object) -> str:
+    """
+    Format a diagnostic value: ``repr`` for floats (exact), ``str`` otherwise.
+
+    Parameters
+    ----------
+    value : object
+        The value.
+
+    Returns
+    -------
+    str
+        Its text.
+
+    """
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))
+    if isinstance(value, (bool, np.bool_)):
+        return 'true' if value else 'false'
+    return str(value)
+
+
+def diagnostic_array(stamp_ns: int, statuses: Sequence[DiagnosticStatus]) -> DiagnosticArray:
+    """
+    Wrap statuses into a stamped ``DiagnosticArray``.
+
+    Parameters
+    ----------
+    stamp_ns : int
+        Stamp of the step.
+    statuses : sequence of DiagnosticStatus
+        The statuses.
+
+    Returns
+    -------
+    diagnostic_msgs.msg.DiagnosticArray
+        The array.
+
+    """
+    msg = DiagnosticArray()
+    msg.header.stamp = stamp_from_ns(stamp_ns)
+    msg.status = list(statuses)
+    return msg
+
+
+def diagnostic_values(msg: DiagnosticArray, status_name: Optional[str] = None) -> Dict[str, str]:
+    """
+    Return the key/values of the first status of ``msg`` (or of the one named ``status_name``).
+
+    Parameters
+    ----------
+    msg : diagnostic_msgs.msg.DiagnosticArray
+        The array.
+    status_name : str, optional
+        Name of the status to read.
+
+    Returns
+    -------
+    dict
+        Key -> value text; empty if no status matches.
+
+    """
+    for status in msg.status:
+        if status_name is None or status.name == status_name:
+            return {kv.key: kv.value for kv in status.values}
+    return {}
+
+
+def diagnostic_level(status: DiagnosticStatus) -> int:
+    """
+    Return the level of a status as an int.
+
+    Parameters
+    ----------
+    status : diagnostic_msgs.msg.DiagnosticStatus
+        The status.
+
+    Returns
+    -------
+    int
+        0 OK, 1 WARN, 2 ERROR, 3 STALE.
+
+    """
+    level = status.level
+    return level[0] if isinstance(level, (bytes, bytearray)) else int(level)

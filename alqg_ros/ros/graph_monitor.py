@@ -1,0 +1,219 @@
+"""
+The monitor: a node that rebuilds the run's arrays (a :class:`RunRecord`) from the topics.
+
+Stamped series are keyed by their step ``k`` (recovered from the stamp); an unstamped array is
+paired with the stamped message its publisher sends in the same callback (command and
+parameter estimates with the state estimate; true parameters with the ground-truth joint
+states), the i-th with the i-th. The record is complete when steps ``0 .. N-1`` of every
+series have arrived.
+"""
+
+from typing import Any, Dict, List, Optional
+
+import numpy as np
+from rclpy.node import Node
+
+from alqg_ros.core.errors import AlqgError, ShapeError
+from alqg_ros.core.run_record import RunRecord, RunRecordBuilder
+from alqg_ros.core.timebase import step_from_stamp_ns, step_time
+from alqg_ros.ros import conversions
+from alqg_ros.ros.qos import qos, topic
+
+
+class GraphMonitor(Node):
+    """
+    Subscribe to the graph's outputs and assemble them by step.
+
+    Parameters
+    ----------
+    dt : float
+        Control period in s.
+    node_name : str
+        Node name (default ``alqg_monitor``).
+    **kwargs
+        Passed to :class:`rclpy.node.Node`.
+
+    """
+
+    def __init__(self, dt: float, node_name: str = 'alqg_monitor', **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        self._dt = float(dt)
+        self.series: Dict[str, Dict[int, np.ndarray]] = {
+            name: {} for name in ('y', 'x_true', 'x_hat', 'r', 'u', 'theta_hat', 'theta_true')}
+        self._pending = {'estimate': [], 'u': [], 'theta_hat': [], 'truth': [],
+                         'theta_true': []}
+        self.rejected = 0
+        self.last_params: Optional[conversions.DiagnosticArray] = None
+        self.diagnostics: List[conversions.DiagnosticArray] = []
+        sub = self.create_subscription
+        sub(conversions.JointState, topic('joint_states'),
+            lambda m: self._stamped('y', m), qos('joint_states'))
+        sub(conversions.JointState, topic('ground_truth'), self._on_truth, qos('ground_truth'))
+        sub(conversions.Float64MultiArray, topic('ground_truth_params'),
+            lambda m: self._unstamped('theta_true', 'truth', 'theta_true', m),
+            qos('ground_truth_params'))
+        sub(conversions.JointState, topic('state_estimate'), self._on_estimate,
+            qos('state_estimate'))
+        sub(conversions.Float64MultiArray, topic('command'),
+            lambda m: self._unstamped('u', 'estimate', 'u', m), qos('command'))
+        sub(conversions.Float64MultiArray, topic('param_estimates'),
+            lambda m: self._unstamped('theta_hat', 'estimate', 'theta_hat', m),
+            qos('param_estimates'))
+        sub(conversions.JointState, topic('reference'), self._on_reference, qos('reference'))
+        sub(conversions.DiagnosticArray, topic('params'), self._on_params, qos('params'))
+        sub(conversions.DiagnosticArray, topic('diagnostics'), self.diagnostics.append,
+            qos('diagnostics'))
+        self.subscribed_topics = [topic(key) for key in (
+            'joint_states', 'ground_truth', 'ground_truth_params', 'state_estimate', 'command',
+            'param_estimates', 'reference')]
+
+    def _k(self, msg: Any) -> int:
+        """Return the step of a stamped message."""
+        return step_from_stamp_ns(conversions.ns_from_stamp(msg.header.stamp), self._dt)
+
+    def _stamped(self, name: str, msg: conversions.JointState) -> Optional[int]:
+        """Store a state-like message under its step."""
+        try:
+            _, x = conversions.state_from_joint_state(msg, name)
+        except AlqgError:
+            self.rejected += 1
+            return None
+        k = self._k(msg)
+        self.series[name][k] = x
+        return k
+
+    def _on_truth(self, msg: conversions.JointState) -> None:
+        """Store the true state and queue its step for the true parameters."""
+        k = self._stamped('x_true', msg)
+        if k is not None:
+            self._pending['truth'].append(k)
+            self._pair('truth', 'theta_true')
+
+    def _on_estimate(self, msg: conversions.JointState) -> None:
+        """Store the estimate and queue its step for command and parameter estimates."""
+        k = self._stamped('x_hat', msg)
+        if k is not None:
+            self._pending['estimate'].append(k)
+            self._pair('estimate', 'u')
+            self._pair('estimate', 'theta_hat')
+
+    def _on_reference(self, msg: conversions.JointState) -> None:
+        """Store a set-point under its step."""
+        try:
+            _, r = conversions.setpoint_from_joint_state(msg)
+        except AlqgError:
+            self.rejected += 1
+            return
+        self.series['r'][self._k(msg)] = r
+
+    def _on_params(self, msg: conversions.DiagnosticArray) -> None:
+        """Keep the newest controller diagnostics."""
+        self.last_params = msg
+
+    def _unstamped(self, name: str, anchor: str, queue: str,
+                   msg: conversions.Float64MultiArray) -> None:
+        """Queue an unstamped array and pair it with its stamped companion."""
+        width = 2 if name == 'u' else 3
+        try:
+            values = conversions.array_from_message(msg, width, name)
+        except AlqgError:
+            self.rejected += 1
+            return
+        self._pending[queue].append(values)
+        self._pair(anchor, queue)
+
+    def _pair(self, anchor: str, queue: str) -> None:
+        """Pair the i-th anchor step with the i-th queued array."""
+        steps = self._pending[anchor]
+        values = self._pending[queue]
+        # each anchor step is consumed by every queue paired with it: keep a cursor per queue
+        cursor_key = f'_cursor_{anchor}_{queue}'
+        cursor = getattr(self, cursor_key, 0)
+        while cursor < len(steps) and values:
+            self.series[queue][steps[cursor]] = values.pop(0)
+            cursor += 1
+        setattr(self, cursor_key, cursor)
+
+    def steps_complete(self, n_steps: int) -> int:
+        """
+        Return how many leading steps ``0, 1, ...`` (up to ``n_steps``) every series holds.
+
+        Parameters
+        ----------
+        n_steps : int
+            Steps of the run.
+
+        Returns
+        -------
+        int
+            The count.
+
+        """
+        count = min(len(series) for series in self.series.values())
+        count = min(count, n_steps)
+        while count > 0 and not all(all(k in s for k in range(count))
+                                    for s in self.series.values()):
+            count -= 1
+        return count
+
+    def progress(self) -> int:
+        """
+        Return the number of controller steps seen (state estimates).
+
+        Returns
+        -------
+        int
+            Count.
+
+        """
+        return len(self.series['x_hat'])
+
+    def is_complete(self, n_steps: int) -> bool:
+        """
+        Return whether steps ``0 .. n_steps-1`` of every series arrived.
+
+        Parameters
+        ----------
+        n_steps : int
+            Steps of the run.
+
+        Returns
+        -------
+        bool
+            True when the record can be built.
+
+        """
+        return all(all(k in s for k in range(n_steps)) for s in self.series.values())
+
+    def build_record(self, n_steps: int, meta: Optional[Dict[str, object]] = None) -> RunRecord:
+        """
+        Build the record of steps ``0 .. n_steps-1``.
+
+        Parameters
+        ----------
+        n_steps : int
+            Steps of the run.
+        meta : dict, optional
+            Metadata of the record.
+
+        Returns
+        -------
+        RunRecord
+            The arrays.
+
+        Raises
+        ------
+        ShapeError
+            If a step of some series is missing (the message names it).
+
+        """
+        builder = RunRecordBuilder(self._dt, capacity=n_steps)
+        for k in range(n_steps):
+            sample = {}
+            for name, series in self.series.items():
+                if k not in series:
+                    raise ShapeError(f'step {k} of {name} never arrived '
+                                     f'({len(series)} of {n_steps} steps received)')
+                sample[name] = series[k]
+            builder.append(step_time(k, self._dt), **sample)
+        return builder.build(meta=meta)

@@ -1,0 +1,168 @@
+"""
+Helpers shared by the alqg_ros nodes: throttled logging, running a node from ``main``.
+
+Nothing here knows about the control problem.
+"""
+
+import signal
+import sys
+import time
+from typing import Any, Callable, List, Optional, Sequence
+
+from alqg_ros.core.errors import AlqgError
+
+
+class ThrottledLog:
+    """
+    Log a repeated complaint at most once per ``period`` seconds, with the number suppressed.
+
+    Parameters
+    ----------
+    logger : rclpy logger
+        Where to log.
+    period : float
+        Minimum wall-clock seconds between two lines of the same key.
+
+    """
+
+    def __init__(self, logger: Any, period: float = 1.0) -> None:
+        self._logger = logger
+        self._period = period
+        self._last = {}
+        self._suppressed = {}
+
+    def warn(self, key: str, text: str) -> None:
+        """
+        Log ``text`` as a warning unless ``key`` was logged less than ``period`` s ago.
+
+        Parameters
+        ----------
+        key : str
+            Kind of complaint.
+        text : str
+            The message.
+
+        """
+        now = time.monotonic()
+        if now - self._last.get(key, -1e18) >= self._period:
+            extra = self._suppressed.pop(key, 0)
+            suffix = f' ({extra} similar suppressed)' if extra else ''
+            self._logger.warning(text + suffix)
+            self._last[key] = now
+        else:
+            self._suppressed[key] = self._suppressed.get(key, 0) + 1
+
+
+def use_sim_time_by_default(node: Any) -> None:
+    """
+    Turn ``use_sim_time`` on unless the command line or a params file set it.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        A node that follows the plant's ``/clock``.
+
+    """
+    from rclpy.parameter import Parameter
+    overrides = getattr(node, '_parameter_overrides', {}) or {}
+    if 'use_sim_time' not in overrides:
+        node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
+
+
+def make_executor(context: Any, kind: str = 'events') -> Any:
+    """
+    Create an executor of the given kind on ``context``.
+
+    Parameters
+    ----------
+    context : rclpy.context.Context
+        The context.
+    kind : str
+        ``'events'`` (rclpy.experimental.EventsExecutor, the fastest here) or ``'single'``
+        (SingleThreadedExecutor).
+
+    Returns
+    -------
+    rclpy.executors.Executor
+        The executor.
+
+    """
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    from rclpy.executors import SingleThreadedExecutor
+    return SingleThreadedExecutor(context=context)
+
+
+def run_node(factory: Callable[..., Any], argv: Optional[Sequence[str]] = None,
+             node_name: str = 'node', done: Optional[Callable[[Any], bool]] = None) -> int:
+    """
+    Run one node in its own process until SIGINT/SIGTERM (or until ``done(node)``).
+
+    Parameters
+    ----------
+    factory : callable
+        Builds the node: ``factory(context=...)``.
+    argv : sequence of str, optional
+        Command line (default ``sys.argv``); ROS arguments are passed to rclpy.
+    node_name : str
+        Node name used in error messages and to check ``--params-file`` arguments.
+    done : callable, optional
+        Predicate on the node; the process exits 0 once it is true.
+
+    Returns
+    -------
+    int
+        0 on a clean stop, 2 on a configuration error, 1 on any other failure.
+
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import ExternalShutdownException
+
+    from alqg_ros.ros.parameters import check_params_file, params_files_from_args
+
+    args: List[str] = list(sys.argv if argv is None else argv)
+    try:
+        for path in params_files_from_args(args):
+            check_params_file(path, [node_name])
+    except AlqgError as error:
+        print(f'{node_name}: refused: {error}', file=sys.stderr)
+        return 2
+    context = Context()
+    rclpy.init(args=args, context=context, signal_handler_options=rclpy.SignalHandlerOptions.NO)
+    stopping = {'flag': False}
+
+    def _stop(signum: int, frame: Any) -> None:
+        stopping['flag'] = True
+
+    signal.signal(signal.SIGINT, _stop)
+    signal.signal(signal.SIGTERM, _stop)
+    node = None
+    executor = None
+    code = 0
+    try:
+        try:
+            node = factory(context=context)
+        except AlqgError as error:
+            print(f'{node_name}: refused: {error}', file=sys.stderr)
+            return 2
+        executor = make_executor(context)
+        executor.add_node(node)
+        while not stopping['flag'] and context.ok():
+            executor.spin_once(timeout_sec=0.1)
+            if done is not None and done(node):
+                break
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except Exception as error:  # a node must say why it died, then exit non-zero
+        print(f'{node_name}: failed: {type(error).__name__}: {error}', file=sys.stderr)
+        code = 1
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        if context.ok():
+            rclpy.shutdown(context=context)
+    return code

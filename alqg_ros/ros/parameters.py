@@ -1,0 +1,962 @@
+"""
+ROS parameters of the three nodes: declarations, validation, core configs and params files.
+
+One table per node (:data:`PLANT_PARAMETERS`, :data:`CONTROLLER_PARAMETERS`,
+:data:`REFERENCE_PARAMETERS`) lists every parameter with its type, default, description and
+allowed range. From it this module
+
+- declares the parameters on a node with a ``ParameterDescriptor`` (description, range,
+  read-only unless the parameter may change at run time) and registers a set-parameters
+  callback that refuses bad values with a reason (:func:`declare_node_parameters`);
+- builds the core configuration from the parameters alone (:func:`plant_config`,
+  :func:`controller_config`, :func:`square_wave`); the defaults are the paper's 'adapted'
+  experiment (section 2.3), so ``ros2 run alqg_ros controller`` works without a file;
+- maps a :class:`~alqg_ros.core.scenario.Scenario` to per-node parameter dicts
+  (:func:`scenario_parameters`) and writes or checks a ``--params-file``
+  (:func:`write_params_file`, :func:`check_params_file`).
+
+Matrices (LQR and Kalman weights) are flattened row-major into double arrays, so any symmetric
+matrix of a scenario survives the trip exactly. Robot constants are shared by the three nodes
+under ``robot.*``.
+"""
+
+from dataclasses import dataclass
+import math
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
+
+from alqg_ros.core.errors import ParameterError, ScenarioError
+from alqg_ros.core.model import DEFAULT_CONSTANTS, NOMINAL_THETA, RobotConstants
+
+#: Parameter kinds and the Python types a value of that kind may have.
+KINDS = ('double', 'double_array', 'integer', 'string', 'bool')
+
+#: The paper's 'adapted' experiment (section 2.3): model k_f = 0.1, k_bw = 2 pi.
+ADAPTED_THETA0 = (0.1, 2.0 * math.pi, 2.0 * math.pi)
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """
+    One declared parameter.
+
+    Attributes
+    ----------
+    name : str
+        Parameter name (dots group them, for example ``adapter.gamma``).
+    kind : str
+        One of :data:`KINDS`.
+    default : object
+        Default value (of the kind).
+    description : str
+        What it is, with its unit.
+    low, high : float, optional
+        Inclusive range of a number or of every entry of an array.
+    length : int, optional
+        Required length of an array.
+    choices : tuple of str, optional
+        Allowed values of a string.
+    dynamic : bool
+        Whether ``ros2 param set`` may change it at run time (otherwise read-only).
+    low_open : bool
+        Whether ``low`` itself is excluded (``value > low``).
+
+    """
+
+    name: str
+    kind: str
+    default: Any
+    description: str
+    low: Optional[float] = None
+    high: Optional[float] = None
+    length: Optional[int] = None
+    choices: Optional[Tuple[str, ...]] = None
+    dynamic: bool = False
+    low_open: bool = False
+
+    def range_text(self) -> str:
+        """
+        Describe the allowed values, for error messages.
+
+        Returns
+        -------
+        str
+            For example ``'a double in (0, 1]'`` or ``'one of lockstep, realtime'``.
+
+        """
+        if self.choices:
+            return 'one of ' + ', '.join(self.choices)
+        text = {'double': 'a double', 'double_array': 'a list of doubles',
+                'integer': 'an integer', 'string': 'a string', 'bool': 'true or false'}[
+                    self.kind]
+        if self.length is not None:
+            text += f' of length {self.length}'
+        if self.low is not None or self.high is not None:
+            lo = '-inf' if self.low is None else repr(self.low)
+            hi = 'inf' if self.high is None else repr(self.high)
+            text += (' each' if self.kind == 'double_array' else '') + \
+                f' in {"(" if self.low_open else "["}{lo}, {hi}]'
+        return text
+
+
+def check_value(spec: ParamSpec, value: Any) -> Optional[str]:
+    """
+    Check one value against its spec.
+
+    Parameters
+    ----------
+    spec : ParamSpec
+        The parameter.
+    value : object
+        The candidate value (as rclpy or YAML gives it).
+
+    Returns
+    -------
+    str or None
+        ``None`` if the value is allowed, else the reason (expected and found).
+
+    """
+    found = f'got {value!r} ({type(value).__name__})'
+    if spec.kind == 'bool':
+        return None if isinstance(value, bool) else f'expected true or false, {found}'
+    if spec.kind == 'string':
+        if not isinstance(value, str):
+            return f'expected {spec.range_text()}, {found}'
+        if spec.choices and value not in spec.choices:
+            return f'expected {spec.range_text()}, {found}'
+        return None
+    if spec.kind == 'integer':
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+            return f'expected {spec.range_text()}, {found}'
+        values = [float(value)]
+    elif spec.kind == 'double':
+        if isinstance(value, bool) or not isinstance(value, (float, np.floating)):
+            hint = ' (write 1.0, not 1: ROS parameters are typed)' if isinstance(
+                value, int) else ''
+            return f'expected {spec.range_text()}{hint}, {found}'
+        values = [float(value)]
+    else:
+        try:
+            values = list(value)
+        except TypeError:
+            return f'expected {spec.range_text()}, {found}'
+        if not all(isinstance(v, (float, np.floating)) and not isinstance(v, bool)
+                   for v in values):
+            return f'expected {spec.range_text()} (every entry written with a decimal point), ' \
+                f'{found}'
+        values = [float(v) for v in values]
+        if spec.length is not None and len(values) != spec.length:
+            return f'expected {spec.range_text()}, got {len(values)} values'
+    for v in values:
+        if not math.isfinite(v):
+            return f'expected {spec.range_text()} (finite), {found}'
+        below = spec.low is not None and (v <= spec.low if spec.low_open else v < spec.low)
+        above = spec.high is not None and v > spec.high
+        if below or above:
+            return f'expected {spec.range_text()}, {found}'
+    return None
+
+
+def _robot_specs() -> List[ParamSpec]:
+    """Return the robot constants shared by every node (section 1.2)."""
+    c = DEFAULT_CONSTANTS
+    return [
+        ParamSpec('robot.m_b', 'double', c.m_b, 'body mass m_b in kg (section 1.2)', 0.0, 1e4,
+                  low_open=True),
+        ParamSpec('robot.m_w', 'double', c.m_w, 'wheel mass m_w in kg', 0.0, 1e3, low_open=True),
+        ParamSpec('robot.d', 'double', c.d, 'wheel base d in m', 0.0, 100.0, low_open=True),
+        ParamSpec('robot.r', 'double', c.r, 'wheel radius r in m', 0.0, 10.0, low_open=True),
+        ParamSpec('robot.k_g', 'double', c.k_g, 'motor voltage gain k_g (eq. 1.8)', 0.0, 1e4,
+                  low_open=True),
+        ParamSpec('robot.bandwidth_sign', 'double', c.bandwidth_sign,
+                  'sign in front of k_bw in eq. 1.8 (-1.0 follows eq. 1.9)', -1.0, 1.0),
+    ]
+
+
+def _dt_spec() -> ParamSpec:
+    """Return the control period parameter."""
+    return ParamSpec('dt', 'double', 0.001, 'control period in s (the paper: 0.001)',
+                     0.0, 1.0, low_open=True)
+
+
+#: Parameters of the plant node.
+PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
+    _dt_spec(),
+    ParamSpec('duration', 'double', 1.0,
+              'run length in s (N = round(duration / dt) steps); 0 runs until stopped',
+              0.0, 1e7),
+    ParamSpec('mode', 'string', 'lockstep',
+              'lockstep: advance when the command of the step arrived (sim time); realtime: '
+              'wall clock at 1/dt, the last command held', choices=('lockstep', 'realtime')),
+    ParamSpec('x0', 'double_array', [2.1, 1.5, 0.0, 0.0],
+              'initial state [omega_r, omega_l, tau_r, tau_l] (rad/s, N m)', -1e6, 1e6, 4),
+    ParamSpec('truth.nominal', 'double_array', [float(v) for v in NOMINAL_THETA],
+              'true parameters [k_f, k_bw_r, k_bw_l]', 0.0, 1e6, 3),
+    ParamSpec('truth.variation', 'string', 'constant', 'how the truth varies over time',
+              choices=('constant', 'sine', 'step')),
+    ParamSpec('truth.amplitude', 'double', 1.0, 'sine amplitude as a multiple of nominal',
+              0.0, 1.0),
+    ParamSpec('truth.frequency', 'double', 2.0, 'sine frequency in Hz', 0.0, 1e6,
+              low_open=True),
+    ParamSpec('truth.phase', 'double', 0.0, 'sine phase in rad', -1e6, 1e6),
+    ParamSpec('truth.factors', 'double_array', [1.0, 1.0, 1.0],
+              'multipliers of nominal after the step', 0.0, 1e6, 3),
+    ParamSpec('truth.step_time', 'double', 0.5, 'time of the step in s', 0.0, 1e7),
+    ParamSpec('sensor_noise_std', 'double_array', [0.0, 0.0, 0.0, 0.0],
+              'standard deviation of the measurement noise of each state', 0.0, 1e6, 4),
+    ParamSpec('process_noise_std', 'double_array', [0.0, 0.0, 0.0, 0.0],
+              'intensity of the process noise of each state, per sqrt(s)', 0.0, 1e6, 4),
+    ParamSpec('seed', 'integer', 0, 'seed of the noise streams', 0, 2 ** 31 - 1),
+    ParamSpec('integrator.method', 'string', 'auto', 'integration of one period',
+              choices=('auto', 'exact', 'rk45')),
+    ParamSpec('integrator.rtol', 'double', 1e-10, 'relative tolerance of rk45', 0.0, 1e-3,
+              low_open=True),
+    ParamSpec('integrator.atol', 'double', 1e-12, 'absolute tolerance of rk45', 0.0, 1.0,
+              low_open=True),
+    ParamSpec('integrator.max_substeps', 'integer', 10000, 'guard on rk45 substeps', 1,
+              10 ** 9),
+    ParamSpec('command_timeout', 'double', 0.5,
+              'wall-clock s without a command before the plant applies 0 V (watchdog, as '
+              'diff_drive_controller cmd_vel_timeout); lockstep waits this long for a command',
+              0.0, 3600.0, low_open=True, dynamic=True),
+    ParamSpec('max_voltage', 'double', 1000.0,
+              'commands larger than this in magnitude are rejected as absurd (V)', 0.0, 1e9,
+              low_open=True, dynamic=True),
+    ParamSpec('expected_subscribers', 'integer', 1,
+              'joint_states subscribers (controller, monitor, recorder) to wait for before '
+              'step 0', 0, 1000),
+    ParamSpec('startup_timeout', 'double', 30.0,
+              'wall-clock s to wait for the controller and the subscribers before step 0',
+              0.0, 3600.0, low_open=True),
+    ParamSpec('exit_when_done', 'bool', True,
+              'whether the plant process exits after the last step (duration > 0)'),
+] + _robot_specs())
+
+#: Parameters of the controller node.
+CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
+    _dt_spec(),
+    ParamSpec('theta0', 'double_array', list(ADAPTED_THETA0),
+              'initial model [k_f, k_bw_r, k_bw_l] (the paper adapted: 0.1, 2 pi, 2 pi)',
+              0.0, 1e6, 3),
+    ParamSpec('lqr.q', 'double_array', np.diag([50.0, 50.0, 1.0, 1.0]).ravel().tolist(),
+              'LQR state cost Q (eq. 1.17), 4x4 row-major', -1e12, 1e12, 16),
+    ParamSpec('lqr.r', 'double_array', np.diag([1e-4, 1e-3]).ravel().tolist(),
+              'LQR input cost R (eq. 1.18), 2x2 row-major', -1e12, 1e12, 4),
+    ParamSpec('kalman.w', 'double_array', np.diag([2e-4, 2e-4, 1e-4, 1e-4]).ravel().tolist(),
+              'sensor noise covariance W (eq. 1.22), 4x4 row-major', -1e12, 1e12, 16),
+    ParamSpec('kalman.process_noise', 'double_array', np.eye(4).ravel().tolist(),
+              'process noise F V F^T (eq. 1.21), 4x4 row-major', -1e12, 1e12, 16),
+    ParamSpec('observer_discretisation', 'string', 'zoh', 'discretisation of eq. 1.19',
+              choices=('zoh', 'euler')),
+    ParamSpec('initial_estimate', 'string', 'measurement', 'x_hat_0 = y_0 or zero',
+              choices=('measurement', 'zero')),
+    ParamSpec('adapter.kind', 'string', 'paper', 'parameter adapter (paper: eq. 1.23)',
+              choices=('none', 'paper', 'normalised', 'oracle', 'rls', 'lyapunov',
+                       'integral')),
+    ParamSpec('adapter.gamma', 'double_array', [0.01, 0.01, 0.01],
+              'proportional error coefficients gamma_p of eq. 1.23 (k_f, k_bw_r, k_bw_l)',
+              0.0, 1e6, 3, dynamic=True),
+    ParamSpec('adapter.lower', 'double_array', [1e-4, 0.1, 0.1],
+              'lower bounds of the estimates (> 0)', 0.0, 1e9, 3, dynamic=True, low_open=True),
+    ParamSpec('adapter.upper', 'double_array', [5.0, 2000.0, 2000.0],
+              'upper bounds of the estimates (> lower)', 0.0, 1e9, 3, dynamic=True,
+              low_open=True),
+    ParamSpec('adapter.friction_error', 'string', 'mean',
+              'how the shared k_f combines the two wheel-rate errors',
+              choices=('mean', 'sum', 'right', 'left')),
+    ParamSpec('max_rate', 'double', 1e4,
+              'measured wheel rates larger than this (rad/s) are rejected as absurd', 0.0, 1e12,
+              low_open=True, dynamic=True),
+    ParamSpec('max_torque', 'double', 1e4,
+              'measured torques larger than this (N m) are rejected as absurd', 0.0, 1e12,
+              low_open=True, dynamic=True),
+] + _robot_specs())
+
+#: Parameters of the reference node.
+REFERENCE_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
+    _dt_spec(),
+    ParamSpec('source', 'string', 'square_wave',
+              'square_wave (the paper) or cmd_vel (wheel rates from a body velocity)',
+              choices=('square_wave', 'cmd_vel'), dynamic=True),
+    ParamSpec('frequency', 'double', 4.0, 'square-wave frequency in Hz (the paper: 4)',
+              0.0, 1e6, low_open=True),
+    ParamSpec('high', 'double_array', [2.0, 2.0], 'high set-points [right, left] in rad/s',
+              -1e6, 1e6, 2),
+    ParamSpec('low', 'double_array', [1.0, 1.0], 'low set-points [right, left] in rad/s',
+              -1e6, 1e6, 2),
+    ParamSpec('start_high', 'bool', True, 'whether the wave starts high at t = 0'),
+    ParamSpec('cmd_vel_timeout', 'double', 0.5,
+              'wall-clock s after which a silent cmd_vel falls back to zero set-points',
+              0.0, 3600.0, low_open=True, dynamic=True),
+    ParamSpec('max_linear', 'double', 10.0, 'largest accepted cmd_vel linear.x in m/s',
+              0.0, 1e6, low_open=True, dynamic=True),
+    ParamSpec('max_angular', 'double', 50.0, 'largest accepted cmd_vel angular.z in rad/s',
+              0.0, 1e6, low_open=True, dynamic=True),
+] + _robot_specs())
+
+#: Node name -> its parameter table.
+NODE_PARAMETERS: Dict[str, Tuple[ParamSpec, ...]] = {
+    'plant': PLANT_PARAMETERS,
+    'controller': CONTROLLER_PARAMETERS,
+    'reference': REFERENCE_PARAMETERS,
+}
+
+#: Parameters every rclpy node has and a params file may set.
+BUILTIN_PARAMETERS = ('use_sim_time', 'start_type_description_service')
+
+
+def spec_map(specs: Sequence[ParamSpec]) -> Dict[str, ParamSpec]:
+    """
+    Index a parameter table by name.
+
+    Parameters
+    ----------
+    specs : sequence of ParamSpec
+        The table.
+
+    Returns
+    -------
+    dict
+        Name -> spec.
+
+    """
+    return {spec.name: spec for spec in specs}
+
+
+def defaults(specs: Sequence[ParamSpec]) -> Dict[str, Any]:
+    """
+    Return the defaults of a parameter table.
+
+    Parameters
+    ----------
+    specs : sequence of ParamSpec
+        The table.
+
+    Returns
+    -------
+    dict
+        Name -> default value.
+
+    """
+    return {spec.name: spec.default for spec in specs}
+
+
+def check_values(specs: Sequence[ParamSpec], values: Mapping[str, Any],
+                 where: str = 'parameters') -> Dict[str, Any]:
+    """
+    Check a full or partial set of values and return the defaults updated with them.
+
+    Parameters
+    ----------
+    specs : sequence of ParamSpec
+        The table.
+    values : mapping
+        Name -> value; names must be in the table.
+    where : str
+        What the values come from, for error messages.
+
+    Returns
+    -------
+    dict
+        Every parameter of the table with its value.
+
+    Raises
+    ------
+    ParameterError
+        Naming the key, the value and the allowed range.
+
+    """
+    table = spec_map(specs)
+    result = defaults(specs)
+    for name, value in values.items():
+        if name not in table:
+            raise ParameterError(f'{where}: unknown parameter {name!r}; known: {sorted(table)}')
+        reason = check_value(table[name], value)
+        if reason is not None:
+            raise ParameterError(f'{where}: parameter {name!r}: {reason}')
+        result[name] = value
+    return result
+
+
+# --------------------------------------------------------------------------------------------
+# rclpy side
+# --------------------------------------------------------------------------------------------
+
+def declare_node_parameters(node: Any, specs: Sequence[ParamSpec],
+                            on_change: Optional[Callable[[Dict[str, Any]], Optional[str]]] = None
+                            ) -> Dict[str, Any]:
+    """
+    Declare every parameter of ``specs`` on ``node`` and return their values.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node.
+    specs : sequence of ParamSpec
+        Its parameter table.
+    on_change : callable, optional
+        Called with the new values (name -> value) of an accepted runtime change of dynamic
+        parameters, after the range checks; may return a reason string to refuse the change
+        (for example an inconsistent pair of bounds).
+
+    Returns
+    -------
+    dict
+        Name -> value after the overrides (command line, params file) were applied.
+
+    Raises
+    ------
+    ParameterError
+        If an override has the wrong type or is out of range (the key and range are named).
+
+    """
+    from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                    ParameterType, SetParametersResult)
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+
+    types = {'double': ParameterType.PARAMETER_DOUBLE,
+             'double_array': ParameterType.PARAMETER_DOUBLE_ARRAY,
+             'integer': ParameterType.PARAMETER_INTEGER,
+             'string': ParameterType.PARAMETER_STRING,
+             'bool': ParameterType.PARAMETER_BOOL}
+    table = spec_map(specs)
+    values = {}
+    for spec in specs:
+        descriptor = ParameterDescriptor(
+            name=spec.name, type=types[spec.kind], read_only=not spec.dynamic,
+            description=spec.description,
+            additional_constraints=f'{spec.range_text()}'
+            + ('' if spec.dynamic else '; read-only after start'))
+        if spec.kind == 'double' and spec.low is not None and spec.high is not None \
+                and not spec.low_open:
+            descriptor.floating_point_range = [FloatingPointRange(
+                from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
+        if spec.kind == 'integer' and spec.low is not None and spec.high is not None:
+            descriptor.integer_range = [IntegerRange(
+                from_value=int(spec.low), to_value=int(spec.high), step=1)]
+        try:
+            value = node.declare_parameter(spec.name, spec.default, descriptor).value
+        except (InvalidParameterTypeException, InvalidParameterValueException) as error:
+            raise ParameterError(f'node {node.get_name()!r}: parameter {spec.name!r}: '
+                                 f'expected {spec.range_text()}: {error}') from error
+        if spec.kind == 'double_array':
+            value = [float(v) for v in value]
+        reason = check_value(spec, value)
+        if reason is not None:
+            raise ParameterError(f'node {node.get_name()!r}: parameter {spec.name!r}: {reason}')
+        values[spec.name] = value
+
+    def _callback(parameters: List[Any]) -> Any:
+        changes = {}
+        for parameter in parameters:
+            spec = table.get(parameter.name)
+            if spec is None:
+                continue
+            value = parameter.value
+            if spec.kind == 'double_array' and value is not None:
+                value = [float(v) for v in value]
+            reason = check_value(spec, value)
+            if reason is not None:
+                return SetParametersResult(successful=False,
+                                           reason=f'{parameter.name}: {reason}')
+            changes[spec.name] = value
+        if changes and on_change is not None:
+            reason = on_change(changes)
+            if reason is not None:
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(_callback)
+    return values
+
+
+# --------------------------------------------------------------------------------------------
+# Parameters -> core configurations
+# --------------------------------------------------------------------------------------------
+
+def robot_constants(values: Mapping[str, Any]) -> RobotConstants:
+    """
+    Build the robot constants from ``robot.*`` parameters.
+
+    Parameters
+    ----------
+    values : mapping
+        Parameter values of any node.
+
+    Returns
+    -------
+    RobotConstants
+        The constants.
+
+    """
+    return RobotConstants(m_b=values['robot.m_b'], m_w=values['robot.m_w'],
+                          d=values['robot.d'], r=values['robot.r'], k_g=values['robot.k_g'],
+                          bandwidth_sign=values['robot.bandwidth_sign'])
+
+
+def plant_config(values: Mapping[str, Any]) -> Any:
+    """
+    Build the core ``PlantConfig`` from the plant's parameters.
+
+    Parameters
+    ----------
+    values : mapping
+        Every parameter of :data:`PLANT_PARAMETERS`.
+
+    Returns
+    -------
+    alqg_ros.core.plant.PlantConfig
+        The configuration.
+
+    """
+    from alqg_ros.core.plant import IntegratorOptions, PlantConfig, TruthSchedule
+    truth = TruthSchedule(
+        nominal=tuple(values['truth.nominal']), variation=values['truth.variation'],
+        amplitude=values['truth.amplitude'], frequency=values['truth.frequency'],
+        phase=values['truth.phase'], factors=tuple(values['truth.factors']),
+        step_time=values['truth.step_time'])
+    integrator = IntegratorOptions(
+        method=values['integrator.method'], rtol=values['integrator.rtol'],
+        atol=values['integrator.atol'], max_substeps=values['integrator.max_substeps'])
+    return PlantConfig(constants=robot_constants(values), truth=truth,
+                       x0=tuple(values['x0']), dt=values['dt'],
+                       sensor_noise_std=tuple(values['sensor_noise_std']),
+                       process_noise_std=tuple(values['process_noise_std']),
+                       seed=int(values['seed']), integrator=integrator)
+
+
+def adapter_config(values: Mapping[str, Any], base: Any = None) -> Any:
+    """
+    Build the core ``AdapterConfig`` from the controller's parameters.
+
+    Parameters
+    ----------
+    values : mapping
+        Every parameter of :data:`CONTROLLER_PARAMETERS`.
+    base : AdapterConfig, optional
+        Configuration whose other fields (``options``) are kept.
+
+    Returns
+    -------
+    alqg_ros.core.adapters.AdapterConfig
+        The configuration.
+
+    """
+    from alqg_ros.core.adapters import AdapterConfig, ParameterBounds
+    options = dict(getattr(base, 'options', {}) or {})
+    return AdapterConfig(
+        kind=values['adapter.kind'], gamma=tuple(values['adapter.gamma']),
+        bounds=ParameterBounds(lower=np.array(values['adapter.lower']),
+                               upper=np.array(values['adapter.upper'])),
+        friction_error=values['adapter.friction_error'], options=options)
+
+
+def controller_config(values: Mapping[str, Any]) -> Any:
+    """
+    Build the core ``ControllerConfig`` from the controller's parameters.
+
+    Parameters
+    ----------
+    values : mapping
+        Every parameter of :data:`CONTROLLER_PARAMETERS`.
+
+    Returns
+    -------
+    alqg_ros.core.controller.ControllerConfig
+        The configuration.
+
+    """
+    from alqg_ros.core.controller import ControllerConfig
+    return ControllerConfig(
+        dt=values['dt'], theta0=np.array(values['theta0']),
+        constants=robot_constants(values),
+        q=np.array(values['lqr.q']).reshape(4, 4), r=np.array(values['lqr.r']).reshape(2, 2),
+        w=np.array(values['kalman.w']).reshape(4, 4),
+        process_noise=np.array(values['kalman.process_noise']).reshape(4, 4),
+        adapter=adapter_config(values),
+        observer_discretisation=values['observer_discretisation'],
+        initial_estimate=values['initial_estimate'])
+
+
+def square_wave(values: Mapping[str, Any]) -> Any:
+    """
+    Build the core ``SquareWave`` from the reference's parameters.
+
+    Parameters
+    ----------
+    values : mapping
+        Every parameter of :data:`REFERENCE_PARAMETERS`.
+
+    Returns
+    -------
+    alqg_ros.core.reference.SquareWave
+        The wave.
+
+    """
+    from alqg_ros.core.reference import SquareWave
+    return SquareWave(frequency=values['frequency'], high=tuple(values['high']),
+                      low=tuple(values['low']), start_high=bool(values['start_high']))
+
+
+# --------------------------------------------------------------------------------------------
+# Core configurations / scenarios -> parameters
+# --------------------------------------------------------------------------------------------
+
+def _floats(values: Any) -> List[float]:
+    """Return ``values`` flattened to a list of Python floats (exact)."""
+    return [float(v) for v in np.asarray(values, dtype=np.float64).ravel()]
+
+
+def robot_parameters(constants: RobotConstants) -> Dict[str, Any]:
+    """
+    Return the ``robot.*`` parameters of a set of constants.
+
+    Parameters
+    ----------
+    constants : RobotConstants
+        The constants.
+
+    Returns
+    -------
+    dict
+        Name -> value.
+
+    """
+    return {'robot.m_b': float(constants.m_b), 'robot.m_w': float(constants.m_w),
+            'robot.d': float(constants.d), 'robot.r': float(constants.r),
+            'robot.k_g': float(constants.k_g),
+            'robot.bandwidth_sign': float(constants.bandwidth_sign)}
+
+
+def plant_parameters(config: Any, duration: float) -> Dict[str, Any]:
+    """
+    Return the plant parameters that rebuild ``config``.
+
+    Parameters
+    ----------
+    config : alqg_ros.core.plant.PlantConfig
+        The plant.
+    duration : float
+        Run length in s.
+
+    Returns
+    -------
+    dict
+        Name -> value (every value of a type rclpy accepts).
+
+    """
+    truth = config.truth
+    values = {
+        'dt': float(config.dt), 'duration': float(duration), 'x0': _floats(config.x0),
+        'truth.nominal': _floats(truth.nominal), 'truth.variation': str(truth.variation),
+        'truth.amplitude': float(truth.amplitude), 'truth.frequency': float(truth.frequency),
+        'truth.phase': float(truth.phase), 'truth.factors': _floats(truth.factors),
+        'truth.step_time': float(truth.step_time),
+        'sensor_noise_std': _floats(config.sensor_noise_std),
+        'process_noise_std': _floats(config.process_noise_std), 'seed': int(config.seed),
+        'integrator.method': str(config.integrator.method),
+        'integrator.rtol': float(config.integrator.rtol),
+        'integrator.atol': float(config.integrator.atol),
+        'integrator.max_substeps': int(config.integrator.max_substeps),
+    }
+    values.update(robot_parameters(config.constants))
+    return values
+
+
+def controller_parameters(config: Any) -> Dict[str, Any]:
+    """
+    Return the controller parameters that rebuild ``config``.
+
+    Parameters
+    ----------
+    config : alqg_ros.core.controller.ControllerConfig
+        The controller.
+
+    Returns
+    -------
+    dict
+        Name -> value.
+
+    Raises
+    ------
+    ParameterError
+        If the adapter has options that parameters cannot carry.
+
+    """
+    adapter = config.adapter
+    if getattr(adapter, 'options', None):
+        raise ParameterError(f'adapter options {dict(adapter.options)} have no ROS parameter '
+                             f'yet; only kind, gamma, bounds and friction_error do')
+    values = {
+        'dt': float(config.dt), 'theta0': _floats(config.theta0),
+        'lqr.q': _floats(config.q), 'lqr.r': _floats(config.r), 'kalman.w': _floats(config.w),
+        'kalman.process_noise': _floats(config.process_noise),
+        'observer_discretisation': str(config.observer_discretisation),
+        'initial_estimate': str(config.initial_estimate),
+        'adapter.kind': str(adapter.kind), 'adapter.gamma': _floats(adapter.gamma),
+        'adapter.lower': _floats(adapter.bounds.lower),
+        'adapter.upper': _floats(adapter.bounds.upper),
+        'adapter.friction_error': str(adapter.friction_error),
+    }
+    values.update(robot_parameters(config.constants))
+    return values
+
+
+def reference_parameters(wave: Any, dt: float, constants: RobotConstants) -> Dict[str, Any]:
+    """
+    Return the reference parameters of a square wave.
+
+    Parameters
+    ----------
+    wave : alqg_ros.core.reference.SquareWave
+        The wave.
+    dt : float
+        Control period in s.
+    constants : RobotConstants
+        Robot constants (for cmd_vel conversion).
+
+    Returns
+    -------
+    dict
+        Name -> value.
+
+    """
+    values = {'dt': float(dt), 'source': 'square_wave', 'frequency': float(wave.frequency),
+              'high': _floats(wave.high), 'low': _floats(wave.low),
+              'start_high': bool(wave.start_high)}
+    values.update(robot_parameters(constants))
+    return values
+
+
+def scenario_parameters(scenario: Any) -> Dict[str, Dict[str, Any]]:
+    """
+    Map a scenario to the parameters of each node: the one place that does it.
+
+    Parameters
+    ----------
+    scenario : alqg_ros.core.scenario.Scenario
+        The scenario (plant, controller, reference, duration).
+
+    Returns
+    -------
+    dict
+        ``{'plant': {...}, 'controller': {...}, 'reference': {...}}``; each dict passes
+        :func:`check_values` of its node.
+
+    Raises
+    ------
+    ParameterError
+        If a part of the scenario has no parameter.
+
+    """
+    plant = _scenario_part(scenario, ('plant', 'plant_config'))
+    controller = _scenario_part(scenario, ('controller', 'controller_config'))
+    wave = _scenario_part(scenario, ('reference', 'square_wave', 'wave'))
+    duration = float(getattr(scenario, 'duration'))
+    result = {
+        'plant': plant_parameters(plant, duration),
+        'controller': controller_parameters(controller),
+        'reference': reference_parameters(wave, plant.dt, plant.constants),
+    }
+    for node, values in result.items():
+        check_values(NODE_PARAMETERS[node], values, f'scenario -> {node}')
+    return result
+
+
+def _scenario_part(scenario: Any, names: Sequence[str]) -> Any:
+    """Return the first attribute of ``scenario`` among ``names``."""
+    for name in names:
+        if hasattr(scenario, name):
+            return getattr(scenario, name)
+    raise ParameterError(f'scenario {type(scenario).__name__} has none of {list(names)}')
+
+
+# --------------------------------------------------------------------------------------------
+# Params files
+# --------------------------------------------------------------------------------------------
+
+def params_document(per_node: Mapping[str, Mapping[str, Any]]) -> Dict[str, Any]:
+    """
+    Build the YAML document of a ``--params-file`` (``/<node>: ros__parameters: ...``).
+
+    Parameters
+    ----------
+    per_node : mapping
+        Node name -> flat parameter dict (dotted names).
+
+    Returns
+    -------
+    dict
+        The document, ready for ``yaml.safe_dump``.
+
+    """
+    document = {}
+    for node, values in per_node.items():
+        nested: Dict[str, Any] = {}
+        for name, value in sorted(values.items()):
+            parts = name.split('.')
+            here = nested
+            for part in parts[:-1]:
+                here = here.setdefault(part, {})
+            here[parts[-1]] = value
+        document[f'/{node}'] = {'ros__parameters': nested}
+    return document
+
+
+def write_params_file(per_node: Mapping[str, Mapping[str, Any]], path: str) -> str:
+    """
+    Write a ``--params-file`` for the nodes.
+
+    Parameters
+    ----------
+    per_node : mapping
+        Node name -> flat parameter dict.
+    path : str
+        Output file.
+
+    Returns
+    -------
+    str
+        ``path``.
+
+    """
+    import yaml
+    with open(path, 'w', encoding='utf-8') as stream:
+        stream.write('# Generated by alqg run: the ROS parameters of one scenario.\n')
+        yaml.safe_dump(params_document(per_node), stream, default_flow_style=None,
+                       sort_keys=True, width=99)
+    return path
+
+
+def _flatten(prefix: str, tree: Mapping[str, Any], out: Dict[str, Any]) -> None:
+    """Flatten nested parameter dicts into dotted names."""
+    for key, value in tree.items():
+        name = f'{prefix}.{key}' if prefix else str(key)
+        if isinstance(value, Mapping):
+            _flatten(name, value, out)
+        else:
+            out[name] = value
+
+
+def _nodes_of_key(key: str, nodes: Sequence[str]) -> List[str]:
+    """Return the nodes that a params-file node key applies to."""
+    if key in ('/**', '**'):
+        return list(nodes)
+    stripped = key.lstrip('/')
+    if stripped.startswith('**/'):
+        stripped = stripped[3:]
+    return [stripped] if stripped in nodes else []
+
+
+def read_params_file(path: str, nodes: Optional[Sequence[str]] = None
+                     ) -> Dict[str, Dict[str, Any]]:
+    """
+    Read and check a ``--params-file`` against the node tables.
+
+    Parameters
+    ----------
+    path : str
+        The YAML file.
+    nodes : sequence of str, optional
+        Nodes to check (default: plant, controller, reference).
+
+    Returns
+    -------
+    dict
+        Node name -> flat dict of the values the file sets for that node (later entries of
+        the file override earlier ones, as rcl applies them).
+
+    Raises
+    ------
+    ScenarioError
+        Naming the file, the key and the allowed range, for a missing or unreadable file,
+        an unknown node or parameter, a wrong type or a value out of range.
+
+    """
+    import yaml
+    nodes = list(nodes or NODE_PARAMETERS)
+    try:
+        with open(path, encoding='utf-8') as stream:
+            document = yaml.safe_load(stream)
+    except OSError as error:
+        raise ScenarioError(f'{path}: cannot read params file: {error}') from error
+    except yaml.YAMLError as error:
+        raise ScenarioError(f'{path}: not valid YAML: {error}') from error
+    if not isinstance(document, Mapping):
+        raise ScenarioError(f'{path}: expected a mapping of node names to '
+                            f'{{ros__parameters: ...}}, got {type(document).__name__}')
+    result: Dict[str, Dict[str, Any]] = {node: {} for node in nodes}
+    for key, body in document.items():
+        targets = _nodes_of_key(str(key), nodes)
+        if not targets:
+            raise ScenarioError(f'{path}: node key {key!r} matches none of the nodes '
+                                f'{nodes} (use /** or /<node>)')
+        if not isinstance(body, Mapping) or set(body) != {'ros__parameters'}:
+            raise ScenarioError(f'{path}: {key}: expected exactly one key ros__parameters, '
+                                f'got {sorted(body) if isinstance(body, Mapping) else body!r}')
+        flat: Dict[str, Any] = {}
+        _flatten('', body['ros__parameters'] or {}, flat)
+        for name, value in flat.items():
+            if name in BUILTIN_PARAMETERS:
+                continue
+            owners = [node for node in targets if name in spec_map(NODE_PARAMETERS[node])]
+            if not owners:
+                known = sorted(set().union(*(spec_map(NODE_PARAMETERS[n]) for n in targets)))
+                raise ScenarioError(f'{path}: {key}: unknown parameter {name!r}; the '
+                                    f'parameters of {targets} are {known}')
+            for node in owners:
+                spec = spec_map(NODE_PARAMETERS[node])[name]
+                reason = check_value(spec, value)
+                if reason is not None:
+                    raise ScenarioError(f'{path}: {key}: parameter {name!r} of node {node}: '
+                                        f'{reason}')
+                result[node][name] = value
+    return result
+
+
+def check_params_file(path: str, nodes: Optional[Sequence[str]] = None) -> None:
+    """
+    Refuse a params file with a wrong key, type or range (see :func:`read_params_file`).
+
+    Parameters
+    ----------
+    path : str
+        The YAML file.
+    nodes : sequence of str, optional
+        Nodes to check.
+
+    Raises
+    ------
+    ScenarioError
+        As :func:`read_params_file`.
+
+    """
+    read_params_file(path, nodes)
+
+
+def params_files_from_args(args: Sequence[str]) -> List[str]:
+    """
+    Return the ``--params-file`` paths of a ROS command line.
+
+    Parameters
+    ----------
+    args : sequence of str
+        The command line (``sys.argv``).
+
+    Returns
+    -------
+    list of str
+        The paths, in order.
+
+    """
+    paths = []
+    inside = False
+    for index, arg in enumerate(args):
+        if arg == '--ros-args':
+            inside = True
+        elif arg == '--':
+            inside = False
+        elif inside and arg == '--params-file' and index + 1 < len(args):
+            paths.append(args[index + 1])
+    return paths

@@ -1,0 +1,370 @@
+"""
+The plant node: the true robot (eqs. 1.2-1.11), owner of simulated time.
+
+Per step ``k`` it publishes, in this order: ``/clock`` (``t_k``), the ground truth
+(``alqg/ground_truth/joint_states`` then ``alqg/ground_truth/params``), the measurement
+``alqg/joint_states`` (velocity = wheel rates, effort = torques, position = integrated wheel
+angles) and the body twist, all stamped ``t_k = k dt_ns``. It then applies the command
+``alqg/command`` ``[u_r, u_l]`` over ``[t_k, t_k+1]`` (``Plant.step``), exactly as
+:func:`alqg_ros.core.simulation.run_offline` does (``measure -> publish -> on command: step``).
+
+Modes (parameter ``mode``):
+
+- ``lockstep``: the plant advances only when one command arrives after step ``k`` was
+  published; if none arrives within ``command_timeout`` wall-clock seconds, it applies 0 V for
+  that step (logged once, counted, reported on ``/diagnostics``) and goes on, so a missing
+  controller never hangs the run and a restarted controller picks up the next step.
+- ``realtime``: a wall-clock timer at ``1/dt``; each tick applies the newest command (held if
+  none came since the last tick, which counts as late), then publishes the next step. After
+  ``command_timeout`` without commands the plant applies 0 V (the watchdog of
+  diff_drive_controller's ``cmd_vel_timeout``) until commands return.
+
+Before step 0 the plant waits (up to ``startup_timeout``) until a controller publishes
+commands and ``expected_subscribers`` readers are matched on ``alqg/joint_states`` (and
+``expected_truth_subscribers`` on the ground-truth topics), so nothing of step 0 is lost.
+
+Wheel angles (JointState.position) integrate the true wheel rates with the trapezoidal rule;
+they are for display and odometry only and never enter the control loop.
+"""
+
+import sys
+import time
+from typing import Any, Dict, List, Optional
+
+import numpy as np
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+
+from alqg_ros.core.errors import AlqgError, ParameterError
+from alqg_ros.core.model import body_twist
+from alqg_ros.core.plant import Plant
+from alqg_ros.core.timebase import period_ns, step_count, step_stamp_ns
+from alqg_ros.ros import conversions
+from alqg_ros.ros.node_common import run_node, ThrottledLog
+from alqg_ros.ros.parameters import (declare_node_parameters, ParamSpec, plant_config,
+                                     PLANT_PARAMETERS)
+from alqg_ros.ros.qos import qos, topic
+
+#: Extra plant parameters used by the entry script (waits for evaluation subscribers).
+EXTRA_PARAMETERS = (
+    ParamSpec('expected_truth_subscribers', 'integer', 0,
+              'ground-truth subscribers (monitor, recorder) to wait for before step 0',
+              0, 1000),
+    ParamSpec('diagnostics_period', 'integer', 100,
+              'publish the plant status on /diagnostics every this many steps', 1, 10 ** 9),
+)
+
+
+class PlantNode(Node):
+    """
+    ROS node around :class:`alqg_ros.core.plant.Plant`.
+
+    Parameters
+    ----------
+    node_name : str
+        Node name (default ``plant``).
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``,
+        ``cli_args``, ``namespace``...).
+
+    Raises
+    ------
+    ParameterError
+        If a parameter is out of range or the core refuses the configuration.
+
+    """
+
+    def __init__(self, node_name: str = 'plant', **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        self._values = declare_node_parameters(self, PLANT_PARAMETERS + EXTRA_PARAMETERS,
+                                               self._on_parameters)
+        values = self._values
+        try:
+            self._plant = Plant(plant_config(values))
+        except AlqgError as error:
+            raise ParameterError(f'node {self.get_name()!r}: {error}') from error
+        self._dt = float(values['dt'])
+        self._dt_ns = period_ns(self._dt)
+        duration = float(values['duration'])
+        self._n_steps: Optional[int] = step_count(duration, self._dt) if duration > 0 else None
+        self._mode = values['mode']
+        self._log = ThrottledLog(self.get_logger())
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+
+        self._pub_clock = self.create_publisher(conversions.Clock, topic('clock'), qos('clock'))
+        self._pub_truth = self.create_publisher(conversions.JointState, topic('ground_truth'),
+                                                qos('ground_truth'))
+        self._pub_truth_params = self.create_publisher(
+            conversions.Float64MultiArray, topic('ground_truth_params'),
+            qos('ground_truth_params'))
+        self._pub_joints = self.create_publisher(conversions.JointState, topic('joint_states'),
+                                                 qos('joint_states'))
+        self._pub_twist = self.create_publisher(conversions.TwistStamped, topic('body_twist'),
+                                                qos('body_twist'))
+        self._pub_diag = self.create_publisher(conversions.DiagnosticArray, topic('diagnostics'),
+                                               qos('diagnostics'))
+        self._sub_command = self.create_subscription(
+            conversions.Float64MultiArray, topic('command'), self._on_command, qos('command'))
+
+        self._angles = np.zeros(2)
+        self._started = False
+        self._done = False
+        self._waiting = False          # lockstep: step k published, command not yet applied
+        self._published_at = 0.0       # wall time of the last publish
+        self._last_command_time: Optional[float] = None
+        self._latest_command: Optional[np.ndarray] = None
+        self._fresh_command = False    # realtime: a command arrived since the last publish
+        self._in_timeout = False
+        self.counters: Dict[str, int] = {
+            'commands_applied': 0, 'commands_rejected': 0, 'commands_missed': 0,
+            'commands_late': 0, 'commands_stale': 0, 'watchdog_trips': 0}
+        self.latencies: List[float] = []
+        self._created_at = time.monotonic()
+        self._startup_timer = self.create_timer(0.005, self._check_startup, clock=self._steady)
+        self._watchdog_timer = None
+        self._step_timer = None
+
+    # ----------------------------------------------------------------------------------------
+    @property
+    def plant(self) -> Plant:
+        """The core plant (read-only use)."""
+        return self._plant
+
+    @property
+    def done(self) -> bool:
+        """True once ``duration`` has run (never for ``duration = 0``)."""
+        return self._done
+
+    @property
+    def started(self) -> bool:
+        """True once step 0 was published."""
+        return self._started
+
+    @property
+    def failed(self) -> Optional[str]:
+        """Why the plant gave up (startup timeout), else None."""
+        return getattr(self, '_failure', None)
+
+    def _on_parameters(self, changes: Dict[str, Any]) -> Optional[str]:
+        """Accept runtime changes of the dynamic parameters (already range-checked)."""
+        self._values.update(changes)
+        return None
+
+    # ----------------------------------------------------------------------------------------
+    def _check_startup(self) -> None:
+        """Start step 0 once the controller and the expected subscribers are matched."""
+        if self._started or self._done:
+            return
+        ready = (self._sub_command.get_publisher_count() >= 1
+                 and self._pub_joints.get_subscription_count()
+                 >= self._values['expected_subscribers'])
+        truth_needed = self._values['expected_truth_subscribers']
+        if truth_needed:
+            ready = ready and min(self._pub_truth.get_subscription_count(),
+                                  self._pub_truth_params.get_subscription_count(),
+                                  self._pub_clock.get_subscription_count()) >= truth_needed
+        if not ready:
+            waited = time.monotonic() - self._created_at
+            if waited > self._values['startup_timeout']:
+                self._failure = (
+                    f'startup timeout after {waited:.1f} s: command publishers '
+                    f'{self._sub_command.get_publisher_count()} (need 1), joint_states '
+                    f'subscribers {self._pub_joints.get_subscription_count()} (need '
+                    f'{self._values["expected_subscribers"]})')
+                self.get_logger().error(self._failure)
+                self._done = True
+                self._startup_timer.cancel()
+            return
+        self._startup_timer.cancel()
+        self._started = True
+        self.get_logger().info(
+            f'starting {self._mode} run: {self._n_steps or "unlimited"} steps of '
+            f'{self._dt * 1e3:g} ms')
+        self._publish_step()
+        if self._mode == 'lockstep':
+            self._watchdog_timer = self.create_timer(0.01, self._check_lockstep_timeout,
+                                                     clock=self._steady)
+        else:
+            self._step_timer = self.create_timer(self._dt, self._realtime_tick,
+                                                 clock=self._steady)
+
+    def _publish_step(self) -> None:
+        """Publish step ``k``: clock, ground truth, measurement, body twist (in that order)."""
+        plant = self._plant
+        k = plant.k
+        stamp = step_stamp_ns(k, self._dt)
+        y = plant.measure()
+        x_true = plant.true_state
+        theta_true = plant.true_params()
+        self._pub_clock.publish(conversions.clock_message(stamp))
+        self._pub_truth.publish(conversions.state_message(stamp, x_true, self._angles))
+        self._pub_truth_params.publish(conversions.array_message(theta_true))
+        self._pub_joints.publish(conversions.state_message(stamp, y, self._angles))
+        linear, angular = body_twist(x_true[:2], plant.config.constants)
+        self._pub_twist.publish(conversions.twist_message(stamp, linear, angular))
+        self._published_at = time.monotonic()
+        self._fresh_command = False
+        self._waiting = True
+        if k % self._values['diagnostics_period'] == 0:
+            self.publish_status()
+
+    def _apply(self, u: np.ndarray) -> None:
+        """Integrate over one period with ``u`` held; finish or publish the next step."""
+        plant = self._plant
+        rates_before = plant.true_state[:2]
+        plant.step(u)
+        self._angles = self._angles + 0.5 * self._dt * (rates_before + plant.true_state[:2])
+        self._waiting = False
+        if self._n_steps is not None and plant.k >= self._n_steps:
+            self._finish()
+            return
+        self._publish_step()
+
+    def _finish(self) -> None:
+        """Stop after the last step and report."""
+        self._done = True
+        for timer in (self._watchdog_timer, self._step_timer):
+            if timer is not None:
+                timer.cancel()
+        self.publish_status()
+        self.get_logger().info(f'run complete: {self._plant.k} steps; {self.counters}')
+
+    # ----------------------------------------------------------------------------------------
+    def _on_command(self, msg: conversions.Float64MultiArray) -> None:
+        """Validate a command; in lockstep apply it to the step that waits for it."""
+        try:
+            u = conversions.command_from_message(msg, self._values['max_voltage'])
+        except AlqgError as error:
+            self.counters['commands_rejected'] += 1
+            self._log.warn('bad_command', f'rejected command: {error}')
+            return
+        now = time.monotonic()
+        if self._in_timeout:
+            self._in_timeout = False
+            self.get_logger().info('commands resumed')
+        self._last_command_time = now
+        if self._done or not self._started:
+            self.counters['commands_stale'] += 1
+            return
+        if self._mode == 'lockstep':
+            if not self._waiting:
+                self.counters['commands_stale'] += 1
+                return
+            self.latencies.append(now - self._published_at)
+            self.counters['commands_applied'] += 1
+            self._apply(u)
+        else:
+            if not self._fresh_command:
+                self.latencies.append(now - self._published_at)
+            self._fresh_command = True
+            self._latest_command = u
+
+    def _check_lockstep_timeout(self) -> None:
+        """Lockstep watchdog: apply 0 V when no command came within ``command_timeout``."""
+        if not self._waiting or self._done:
+            return
+        if time.monotonic() - self._published_at < self._values['command_timeout']:
+            return
+        self.counters['commands_missed'] += 1
+        if not self._in_timeout:
+            self._in_timeout = True
+            self.counters['watchdog_trips'] += 1
+            self.get_logger().warning(
+                f'no command for step {self._plant.k} within '
+                f'{self._values["command_timeout"]} s: applying 0 V until commands return')
+            self.publish_status()
+        self._apply(np.zeros(2))
+
+    def _realtime_tick(self) -> None:
+        """Realtime: apply the newest (or held, or zero) command, publish the next step."""
+        if self._done:
+            return
+        now = time.monotonic()
+        timeout = self._values['command_timeout']
+        if self._fresh_command:
+            u = self._latest_command
+            self.counters['commands_applied'] += 1
+        elif (self._last_command_time is not None
+              and now - self._last_command_time <= timeout):
+            u = self._latest_command
+            self.counters['commands_late'] += 1
+        else:
+            if not self._in_timeout and self._last_command_time is not None:
+                self._in_timeout = True
+                self.counters['watchdog_trips'] += 1
+                self.get_logger().warning(
+                    f'no command for {timeout} s: applying 0 V until commands return')
+            u = np.zeros(2)
+            self.counters['commands_missed'] += 1
+        self._apply(u)
+
+    # ----------------------------------------------------------------------------------------
+    def latency_percentiles(self) -> Dict[str, float]:
+        """
+        Return p50 and p99 of the command latency (publish of step k -> its command), in s.
+
+        Returns
+        -------
+        dict
+            ``{'p50': ..., 'p99': ..., 'n': ...}`` (NaN when no command arrived).
+
+        """
+        if not self.latencies:
+            return {'p50': float('nan'), 'p99': float('nan'), 'n': 0}
+        values = np.asarray(self.latencies)
+        return {'p50': float(np.percentile(values, 50)), 'p99': float(np.percentile(values, 99)),
+                'n': int(values.size)}
+
+    def publish_status(self) -> None:
+        """Publish the plant status on ``/diagnostics`` (counters, watchdog, latency)."""
+        level = conversions.LEVEL_OK
+        message = 'running' if self._started and not self._done else (
+            'done' if self._done else 'waiting for the controller')
+        if self._in_timeout:
+            level, message = conversions.LEVEL_WARN, 'watchdog: no commands, applying 0 V'
+        elif self.counters['commands_rejected'] or self.counters['commands_missed']:
+            level = conversions.LEVEL_WARN
+        if getattr(self, '_failure', None):
+            level, message = conversions.LEVEL_ERROR, self._failure
+        latency = self.latency_percentiles()
+        values = dict(self.counters)
+        values.update({'step': self._plant.k, 'mode': self._mode,
+                       'latency_p50_ms': latency['p50'] * 1e3,
+                       'latency_p99_ms': latency['p99'] * 1e3})
+        status = conversions.diagnostic_status(f'{self.get_name()}: plant', level, message,
+                                               values)
+        self._pub_diag.publish(conversions.diagnostic_array(
+            step_stamp_ns(self._plant.k, self._dt), [status]))
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """
+    Run the plant node (``ros2 run alqg_ros plant --ros-args ...``).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command line (default ``sys.argv``).
+
+    Returns
+    -------
+    int
+        0 when the run completed or was stopped, 1 on a startup timeout or failure, 2 on a
+        configuration error.
+
+    """
+    status = {}
+
+    def _done(node: PlantNode) -> bool:
+        status['failed'] = node.failed
+        return node.done and (node.failed is not None or node._values['exit_when_done'])
+
+    code = run_node(PlantNode, argv, 'plant', _done)
+    if code == 0 and status.get('failed'):
+        print(f'plant: {status["failed"]}', file=sys.stderr)
+        return 1
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,126 @@
+"""
+QoS profiles of the alqg_ros topics (the reasons are in ``docs/ros_graph.md``).
+
+- Data topics (measurements, commands, estimates, truth, diagnostics): reliable, volatile,
+  keep_last 1000. Reliable because lockstep needs every message and the evaluation needs
+  every sample; depth 1000 so that a subscriber (a recorder, a monitor) that lags by up to one
+  second of a 1 kHz loop loses nothing.
+- ``/clock`` and ``/alqg/reference``: reliable, transient_local, keep_last 1000. Transient
+  local so that a reference node or a controller that joins after the first step still
+  receives ``/clock(t_0)`` and ``r_0``: the lockstep start then never depends on which process
+  discovered which first. rclpy's own time source subscribes to ``/clock`` best effort and
+  volatile, which is compatible with this offer.
+- ``/alqg/cmd_vel``: reliable, volatile, keep_last 10 (a human's command: only the newest
+  matters).
+"""
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+#: History depth of the data topics: one second at 1 kHz.
+DATA_DEPTH = 1000
+
+
+def data_qos(depth: int = DATA_DEPTH) -> QoSProfile:
+    """
+    Return the QoS of the data topics: reliable, volatile, keep_last ``depth``.
+
+    Parameters
+    ----------
+    depth : int
+        History depth.
+
+    Returns
+    -------
+    rclpy.qos.QoSProfile
+        The profile.
+
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def latched_qos(depth: int = DATA_DEPTH) -> QoSProfile:
+    """
+    Return the QoS of ``/clock`` and ``/alqg/reference``: reliable, transient_local.
+
+    Parameters
+    ----------
+    depth : int
+        History depth (kept for late joiners).
+
+    Returns
+    -------
+    rclpy.qos.QoSProfile
+        The profile.
+
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def command_input_qos() -> QoSProfile:
+    """
+    Return the QoS of human inputs (``cmd_vel``): reliable, volatile, keep_last 10.
+
+    Returns
+    -------
+    rclpy.qos.QoSProfile
+        The profile.
+
+    """
+    return data_qos(10)
+
+
+#: Topic names (relative, so a namespace or remap moves them), and their QoS.
+TOPICS = {
+    'clock': ('/clock', latched_qos),
+    'joint_states': ('alqg/joint_states', data_qos),
+    'ground_truth': ('alqg/ground_truth/joint_states', data_qos),
+    'ground_truth_params': ('alqg/ground_truth/params', data_qos),
+    'body_twist': ('alqg/body_twist', data_qos),
+    'command': ('alqg/command', data_qos),
+    'reference': ('alqg/reference', latched_qos),
+    'cmd_vel': ('alqg/cmd_vel', command_input_qos),
+    'state_estimate': ('alqg/state_estimate', data_qos),
+    'params': ('alqg/params', data_qos),
+    'param_estimates': ('alqg/param_estimates', data_qos),
+    'diagnostics': ('/diagnostics', data_qos),
+}
+
+
+def topic(key: str) -> str:
+    """
+    Return the topic name of ``key`` in :data:`TOPICS`.
+
+    Parameters
+    ----------
+    key : str
+        Topic key.
+
+    Returns
+    -------
+    str
+        The (relative) topic name.
+
+    """
+    return TOPICS[key][0]
+
+
+def qos(key: str) -> QoSProfile:
+    """
+    Return the QoS profile of ``key`` in :data:`TOPICS`.
+
+    Parameters
+    ----------
+    key : str
+        Topic key.
+
+    Returns
+    -------
+    rclpy.qos.QoSProfile
+        The profile.
+
+    """
+    return TOPICS[key][1]()

@@ -1,0 +1,155 @@
+"""
+The reference node: wheel-rate set-points on ``alqg/reference`` (JointState velocity).
+
+It follows the plant's ``/clock``: when it sees ``t_k`` it publishes the set-point for
+``t_k+1`` (and for ``t_k`` too on its first tick, or after the clock jumped back to a new run),
+so the set-point of every step is already at the controller when the measurement arrives and
+the reference is never on the lockstep critical path. Set-points are computed from the integer
+step index recovered from the stamp, with :meth:`SquareWave.value`, exactly as offline.
+
+``source = square_wave``: the paper's 4 Hz square wave (levels and frequency as parameters).
+``source = cmd_vel``: the newest ``geometry_msgs/TwistStamped`` on ``alqg/cmd_vel`` (as
+diff_drive_controller takes it) turned into wheel rates with the model's wheel radius and base
+(:func:`alqg_ros.core.model.wheel_rates_from_twist`); zero set-points after ``cmd_vel_timeout``
+wall-clock seconds without a twist. Bad twists are rejected, counted and reported.
+"""
+
+import sys
+import time
+from typing import Any, Dict, List, Optional
+
+import numpy as np
+from rclpy.node import Node
+
+from alqg_ros.core.errors import AlqgError, ParameterError
+from alqg_ros.core.model import wheel_rates_from_twist
+from alqg_ros.core.timebase import step_from_stamp_ns, step_stamp_ns
+from alqg_ros.ros import conversions
+from alqg_ros.ros.node_common import run_node, ThrottledLog, use_sim_time_by_default
+from alqg_ros.ros.parameters import (declare_node_parameters, REFERENCE_PARAMETERS,
+                                     robot_constants, square_wave)
+from alqg_ros.ros.qos import qos, topic
+
+
+class ReferenceNode(Node):
+    """
+    ROS node around :class:`alqg_ros.core.reference.SquareWave` (or a cmd_vel input).
+
+    Parameters
+    ----------
+    node_name : str
+        Node name (default ``reference``).
+    **kwargs
+        Passed to :class:`rclpy.node.Node`.
+
+    Raises
+    ------
+    ParameterError
+        If a parameter is out of range or the core refuses the configuration.
+
+    """
+
+    def __init__(self, node_name: str = 'reference', **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        use_sim_time_by_default(self)
+        self._values = declare_node_parameters(self, REFERENCE_PARAMETERS, self._on_parameters)
+        try:
+            self._wave = square_wave(self._values)
+            self._constants = robot_constants(self._values)
+        except AlqgError as error:
+            raise ParameterError(f'node {self.get_name()!r}: {error}') from error
+        self._dt = float(self._values['dt'])
+        self._log = ThrottledLog(self.get_logger())
+        self._pub = self.create_publisher(conversions.JointState, topic('reference'),
+                                          qos('reference'))
+        self._pub_diag = self.create_publisher(conversions.DiagnosticArray, topic('diagnostics'),
+                                               qos('diagnostics'))
+        self.create_subscription(conversions.Clock, topic('clock'), self._on_clock, qos('clock'))
+        self.create_subscription(conversions.TwistStamped, topic('cmd_vel'), self._on_cmd_vel,
+                                 qos('cmd_vel'))
+        self._last_k: Optional[int] = None
+        self._twist_rates: Optional[np.ndarray] = None
+        self._twist_time = 0.0
+        self.counters: Dict[str, int] = {'published': 0, 'rejected_cmd_vel': 0}
+
+    def _on_parameters(self, changes: Dict[str, Any]) -> Optional[str]:
+        """Accept runtime changes of the dynamic parameters (already range-checked)."""
+        self._values.update(changes)
+        return None
+
+    def setpoint(self, k: int) -> np.ndarray:
+        """
+        Return the set-point of step ``k``.
+
+        Parameters
+        ----------
+        k : int
+            Step index.
+
+        Returns
+        -------
+        numpy.ndarray, shape (2,)
+            ``[omega_r_ref, omega_l_ref]`` in rad/s.
+
+        """
+        if self._values['source'] == 'square_wave':
+            return self._wave.value(k, self._dt)
+        if (self._twist_rates is None
+                or time.monotonic() - self._twist_time > self._values['cmd_vel_timeout']):
+            return np.zeros(2)
+        return self._twist_rates
+
+    def _publish(self, k: int) -> None:
+        """Publish the set-point of step ``k``."""
+        r = self.setpoint(k)
+        self._pub.publish(conversions.joint_state_message(step_stamp_ns(k, self._dt), r, ()))
+        self.counters['published'] += 1
+
+    def _on_clock(self, msg: conversions.Clock) -> None:
+        """On ``t_k`` publish ``r_k+1`` (and ``r_k`` on the first tick of a run)."""
+        k = step_from_stamp_ns(conversions.ns_from_stamp(msg.clock), self._dt)
+        last = self._last_k
+        if last is None or k < last - 1:
+            last = k - 1  # first tick of a run: r_k too
+        for j in range(last + 1, k + 2):
+            self._publish(j)
+        self._last_k = max(last, k + 1)
+
+    def _on_cmd_vel(self, msg: conversions.TwistStamped) -> None:
+        """Turn a body velocity into wheel-rate set-points (rejecting bad ones)."""
+        try:
+            linear, angular = conversions.twist_from_message(
+                msg, self._values['max_linear'], self._values['max_angular'])
+            rates = wheel_rates_from_twist(linear, angular, self._constants)
+        except AlqgError as error:
+            self.counters['rejected_cmd_vel'] += 1
+            self._log.warn('cmd_vel', f'cmd_vel rejected: {error}')
+            level = conversions.LEVEL_WARN
+            status = conversions.diagnostic_status(
+                f'{self.get_name()}: reference', level, 'cmd_vel rejected', self.counters)
+            self._pub_diag.publish(conversions.diagnostic_array(0, [status]))
+            return
+        self._twist_rates = rates
+        self._twist_time = time.monotonic()
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """
+    Run the reference node (``ros2 run alqg_ros reference --ros-args ...``).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command line (default ``sys.argv``).
+
+    Returns
+    -------
+    int
+        0 when stopped, 2 on a configuration error, 1 on a failure.
+
+    """
+    return run_node(ReferenceNode, argv, 'reference')
+
+
+if __name__ == '__main__':
+    sys.exit(main())
