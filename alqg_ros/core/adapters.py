@@ -84,7 +84,9 @@ class AdapterConfig:
     Attributes
     ----------
     kind : str
-        ``'none'`` (fixed model) or ``'paper'`` (eq. 1.23); see :func:`make_adapter`.
+        ``'none'`` (fixed model), ``'paper'`` (eq. 1.23), ``'rls'`` (recursive least squares,
+        :mod:`alqg_ros.core.rls_adapter`) or ``'oracle'`` (the truth,
+        :mod:`alqg_ros.core.oracle`); see :func:`make_adapter`.
     gamma : tuple of float
         Proportional error coefficients ``gamma_p`` of eq. 1.23 for ``k_f, k_bw_r, k_bw_l``
         (the paper: 0.01 each).
@@ -94,7 +96,8 @@ class AdapterConfig:
         How the shared ``k_f`` combines the two wheel-rate errors: ``'mean'`` (default; the
         paper says only that k_f is shared), ``'sum'``, ``'right'`` or ``'left'``.
     options : mapping
-        Options of other adapter kinds.
+        Options of other adapter kinds; for ``'rls'`` the fields of
+        :class:`alqg_ros.core.rls_adapter.RlsOptions`, checked here.
 
     """
 
@@ -113,6 +116,9 @@ class AdapterConfig:
         if self.friction_error not in FRICTION_ERRORS:
             raise ParameterError(f'adapter.friction_error must be one of {FRICTION_ERRORS}, '
                                  f'got {self.friction_error!r}')
+        if self.kind == 'rls':
+            from alqg_ros.core.rls_adapter import RlsOptions
+            RlsOptions.from_mapping(self.options)
 
 
 @dataclass(frozen=True, eq=False)
@@ -267,8 +273,22 @@ ADAPTER_KINDS = {
     'paper': PaperAdapter,
 }
 
+#: Kinds defined in other core modules, registered on first use (they import this module).
+_LAZY_KINDS = {
+    'rls': ('alqg_ros.core.rls_adapter', 'RlsAdapter'),
+    'oracle': ('alqg_ros.core.oracle', 'OracleAdapter'),
+}
 
-def make_adapter(config: AdapterConfig) -> Adapter:
+
+def _register_lazy_kinds() -> None:
+    """Import the adapters of :data:`_LAZY_KINDS` into :data:`ADAPTER_KINDS`."""
+    import importlib
+    for kind, (module, name) in _LAZY_KINDS.items():
+        if kind not in ADAPTER_KINDS:
+            ADAPTER_KINDS[kind] = getattr(importlib.import_module(module), name)
+
+
+def make_adapter(config: AdapterConfig, constants: Optional[object] = None) -> Adapter:
     """
     Build the adapter that ``config.kind`` names.
 
@@ -276,6 +296,9 @@ def make_adapter(config: AdapterConfig) -> Adapter:
     ----------
     config : AdapterConfig
         The configuration.
+    constants : RobotConstants, optional
+        Robot constants, passed to adapters whose regressors need them (``'rls'``);
+        default: the paper's robot.
 
     Returns
     -------
@@ -288,9 +311,12 @@ def make_adapter(config: AdapterConfig) -> Adapter:
         If the kind is unknown.
 
     """
+    _register_lazy_kinds()
     try:
         factory = ADAPTER_KINDS[config.kind]
     except KeyError:
         raise ParameterError(f'adapter.kind must be one of {sorted(ADAPTER_KINDS)}, '
                              f'got {config.kind!r}') from None
+    if getattr(factory, 'needs_constants', False):
+        return factory(config, constants)
     return factory(config)

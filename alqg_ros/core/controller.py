@@ -12,16 +12,31 @@ Order of one step ``k`` (docs/architecture.md), identical offline and in the con
    (eq. 1.16);
 4. the observer (eq. 1.19) is integrated over the period with ``u_k`` and ``y_k`` held.
 
+Beyond the paper (issue 5; both off by default, so the paper's runs are unchanged to the bit):
+
+- integral action (``integral_action=True``): the state is augmented with
+  ``z = integral of (omega_measured - r) dt`` and the LQR of eq. 1.15 is solved for the
+  augmented model ``[[A, 0], [C_1, 0]], [[B], [0]]`` with the cost ``blkdiag(Q,
+  diag(integral_weight))`` and the same ``R``; ``u = K_x (x_hat - x_ref) + K_z z + u_ref``.
+  The integrator runs on the measured wheel rates ``y_k`` (what sets the steady-state error of
+  the real wheel), forward Euler over the period: ``z_k+1 = z_k + dt (y_k - r_k)``.
+- voltage limit (``voltage_limit=V``): the motor driver's limit, ``|u_i| <= V``, configured
+  explicitly and reported per step (``saturated``, ``u_unsaturated``), never silent. The
+  observer and the regressors see the applied (limited) command. Anti-windup of the
+  integrator: ``'clamp'`` (conditional integration: a wheel's integrator stops when its
+  command is saturated and the error would drive it further into saturation) or
+  ``'back_calculation'`` (``z' = e + K_z^-1 (u - u_unsat) / anti_windup_time``), or ``'none'``.
+
 If a Riccati equation has no verifiable stabilising solution at the new estimates, the last good
 model and gains are kept and the step is flagged (``riccati_failed``).
 """
 
 from dataclasses import dataclass, field
 import math
-from typing import Optional
+from typing import Optional, Tuple
 
 from alqg_ros.core.adapters import AdapterConfig, AdapterInput, make_adapter
-from alqg_ros.core.errors import ParameterError, RiccatiError
+from alqg_ros.core.errors import InputTypeError, ParameterError, RiccatiError
 from alqg_ros.core.kalman import (DISCRETISATIONS, discretise_observer, kalman_gain, PAPER_F,
                                   PAPER_V, PAPER_W)
 from alqg_ros.core.lqr import control_law, lqr_gain, PAPER_Q, PAPER_R, tracking_feedforward
@@ -37,6 +52,14 @@ INITIAL_ESTIMATES = ('measurement', 'zero')
 
 #: The paper's initial model of the adapted experiment (section 2.3): k_f = 0.1, k_bw = 2 pi.
 ADAPTED_THETA0 = (0.1, 2.0 * math.pi, 2.0 * math.pi)
+
+#: Anti-windup schemes of the integral action under a voltage limit.
+ANTI_WINDUP = ('clamp', 'back_calculation', 'none')
+
+#: Default weight of each wheel's rate-error integral in the augmented LQR cost, (rad)^-2.
+#: With the paper's rate weight 50 it sets ``sqrt(50 / 1.25e5) = 20 ms`` as the time over which
+#: an integrated error costs as much as a rate error (docs/adapters.md).
+DEFAULT_INTEGRAL_WEIGHT = 1.25e5
 
 
 @dataclass(frozen=True, eq=False)
@@ -66,6 +89,18 @@ class ControllerConfig:
         ``'zoh'`` (exact, default) or ``'euler'``; see :mod:`alqg_ros.core.kalman`.
     initial_estimate : str
         ``'measurement'`` (``x_hat_0 = y_0``, default) or ``'zero'``.
+    integral_action : bool
+        Augment the LQR with the integral of the wheel-rate error (default False: the paper).
+    integral_weight : tuple of float, shape (2,)
+        Cost weights of the two integral states, > 0 (default
+        :data:`DEFAULT_INTEGRAL_WEIGHT`); used only with ``integral_action``.
+    voltage_limit : float or None
+        Motor driver limit ``|u_i| <= voltage_limit`` in volts, > 0 (default None: no limit,
+        the paper).
+    anti_windup : str
+        ``'clamp'`` (default), ``'back_calculation'`` or ``'none'``; see the module docstring.
+    anti_windup_time : float
+        Tracking time constant of ``'back_calculation'`` in seconds, > 0 (default 5 ms).
 
     """
 
@@ -79,6 +114,11 @@ class ControllerConfig:
     adapter: AdapterConfig = field(default_factory=AdapterConfig)
     observer_discretisation: str = 'zoh'
     initial_estimate: str = 'measurement'
+    integral_action: bool = False
+    integral_weight: Tuple[float, float] = (DEFAULT_INTEGRAL_WEIGHT, DEFAULT_INTEGRAL_WEIGHT)
+    voltage_limit: Optional[float] = None
+    anti_windup: str = 'clamp'
+    anti_windup_time: float = 0.005
 
     def __post_init__(self) -> None:
         """Check every field; matrices must be symmetric, costs definite where required."""
@@ -104,6 +144,22 @@ class ControllerConfig:
         if not isinstance(self.adapter, AdapterConfig):
             raise ParameterError(
                 f'adapter must be an AdapterConfig, got {type(self.adapter).__name__}')
+        if not isinstance(self.integral_action, (bool, np.bool_)):
+            raise InputTypeError(f'integral_action must be a bool, '
+                                 f'got {type(self.integral_action).__name__}')
+        object.__setattr__(self, 'integral_action', bool(self.integral_action))
+        weight = as_array(self.integral_weight, 'integral_weight', (N_INPUTS,))
+        if np.any(weight <= 0.0):
+            raise ParameterError(f'integral_weight must be > 0, got {weight.tolist()}')
+        object.__setattr__(self, 'integral_weight', tuple(float(w) for w in weight))
+        if self.voltage_limit is not None:
+            object.__setattr__(self, 'voltage_limit',
+                               positive_scalar(self.voltage_limit, 'voltage_limit'))
+        if self.anti_windup not in ANTI_WINDUP:
+            raise ParameterError(f'anti_windup must be one of {ANTI_WINDUP}, '
+                                 f'got {self.anti_windup!r}')
+        object.__setattr__(self, 'anti_windup_time',
+                           positive_scalar(self.anti_windup_time, 'anti_windup_time'))
 
 
 @dataclass(frozen=True, eq=False)
@@ -137,6 +193,14 @@ class ControllerStep:
         A Riccati equation needed a slower fallback method at this step.
     riccati_failed : bool
         No stabilising solution was found: the last good model and gains were kept.
+    u_unsaturated : numpy.ndarray, shape (2,)
+        Command before the voltage limit (equals ``u`` without a limit).
+    saturated : numpy.ndarray of bool, shape (2,)
+        Wheels whose command was limited at this step.
+    integral : numpy.ndarray, shape (2,)
+        Integral of the wheel-rate error used for ``u`` (zeros without integral action).
+    integral_gain : numpy.ndarray, shape (2, 2), or None
+        ``K_z`` of the augmented LQR (None without integral action).
 
     """
 
@@ -153,6 +217,10 @@ class ControllerStep:
     at_upper: np.ndarray
     riccati_fallback: bool
     riccati_failed: bool
+    u_unsaturated: Optional[np.ndarray] = None
+    saturated: Optional[np.ndarray] = None
+    integral: Optional[np.ndarray] = None
+    integral_gain: Optional[np.ndarray] = None
 
 
 class AdaptiveLqgController:
@@ -172,9 +240,19 @@ class AdaptiveLqgController:
             raise ParameterError(
                 f'config must be a ControllerConfig, got {type(self.config).__name__}')
         self._b = input_matrix(self.config.constants)
-        self._lqr_solver = WarmCareSolver(self.config.q, self.config.r)
+        self._integral_on = self.config.integral_action
+        if self._integral_on:
+            q_aug = np.zeros((N_STATES + N_INPUTS, N_STATES + N_INPUTS))
+            q_aug[:N_STATES, :N_STATES] = self.config.q
+            q_aug[N_STATES:, N_STATES:] = np.diag(self.config.integral_weight)
+            self._lqr_solver = WarmCareSolver(q_aug, self.config.r)
+            self._b_aug = np.vstack([self._b, np.zeros((N_INPUTS, N_INPUTS))])
+        else:
+            self._lqr_solver = WarmCareSolver(self.config.q, self.config.r)
         self._kalman_solver = WarmCareSolver(self.config.process_noise, self.config.w)
-        self._adapter = make_adapter(self.config.adapter)
+        self._adapter = make_adapter(self.config.adapter, self.config.constants)
+        self._integral_gain: Optional[np.ndarray] = None
+        self._z = np.zeros(N_INPUTS)
         self._x_hat: Optional[np.ndarray] = None
         self._k = 0
 
@@ -192,6 +270,16 @@ class AdaptiveLqgController:
     def theta(self) -> np.ndarray:
         """Return the current parameter estimates (a copy)."""
         return self._theta.copy()
+
+    @property
+    def adapter(self) -> object:
+        """Return the adapter object (for diagnostics such as the RLS covariance)."""
+        return self._adapter
+
+    @property
+    def integral(self) -> np.ndarray:
+        """Return the integral of the wheel-rate error for the next step (a copy)."""
+        return self._z.copy()
 
     def reset(self, y0: Optional[np.ndarray] = None) -> None:
         """
@@ -224,16 +312,28 @@ class AdaptiveLqgController:
         self._x_hat = x_hat
         self._u_prev = np.zeros(N_INPUTS)
         self._y_prev: Optional[np.ndarray] = None
+        self._z = np.zeros(N_INPUTS)
         self._k = 0
 
     def _update_model(self, theta: np.ndarray) -> bool:
         """Rebuild A(theta), both gains and the discrete observer; return True on fallback."""
         a, b = system_matrices(theta, self.config.constants)
-        lqr = self._lqr_solver.solve(a, b)
+        if self._integral_on:
+            a_aug = np.zeros((N_STATES + N_INPUTS, N_STATES + N_INPUTS))
+            a_aug[:N_STATES, :N_STATES] = a
+            a_aug[N_STATES:, :N_INPUTS] = np.eye(N_INPUTS)
+            lqr = self._lqr_solver.solve(a_aug, self._b_aug)
+        else:
+            lqr = self._lqr_solver.solve(a, b)
         kalman = self._kalman_solver.solve(a.T, C_MATRIX.T)
         self._a = a
         self._model_theta = theta.copy()
-        self._lqr_gain = lqr_gain(lqr.X, b, self.config.r)
+        if self._integral_on:
+            gain = lqr_gain(lqr.X, self._b_aug, self.config.r)
+            self._lqr_gain = gain[:, :N_STATES]
+            self._integral_gain = gain[:, N_STATES:]
+        else:
+            self._lqr_gain = lqr_gain(lqr.X, b, self.config.r)
         self._kalman_gain = kalman_gain(kalman.X, C_MATRIX, self.config.w)
         self._observer = discretise_observer(a, b, self._kalman_gain, C_MATRIX, self.config.dt,
                                              self.config.observer_discretisation)
@@ -283,13 +383,41 @@ class AdaptiveLqgController:
                 failed = True
         x_ref, u_ref = tracking_feedforward(self._a, self._b, r)
         u = control_law(self._lqr_gain, x_hat, x_ref, u_ref)
+        z = self._z
+        if self._integral_on:
+            u = u + self._integral_gain @ z
+        u_unsaturated = u
+        limit = self.config.voltage_limit
+        if limit is not None:
+            saturated = np.abs(u_unsaturated) > limit
+            u = np.clip(u_unsaturated, -limit, limit)
+        else:
+            saturated = np.zeros(N_INPUTS, dtype=bool)
         result = ControllerStep(
             k=self._k, u=u, x_hat=x_hat, theta=self._theta.copy(), x_ref=x_ref, u_ref=u_ref,
             lqr_gain=self._lqr_gain, kalman_gain=self._kalman_gain,
             prediction_error=x_hat - y, at_lower=adapted.at_lower, at_upper=adapted.at_upper,
-            riccati_fallback=fallback, riccati_failed=failed)
+            riccati_fallback=fallback, riccati_failed=failed, u_unsaturated=u_unsaturated,
+            saturated=saturated, integral=z.copy(), integral_gain=self._integral_gain)
+        if self._integral_on:
+            self._z = self._integrate(z, y[:N_INPUTS] - r, u, u_unsaturated, saturated)
         self._x_hat = self._observer.propagate(x_hat, u, y)
         self._u_prev = u
         self._y_prev = y
         self._k += 1
         return result
+
+    def _integrate(self, z: np.ndarray, error: np.ndarray, u: np.ndarray,
+                   u_unsaturated: np.ndarray, saturated: np.ndarray) -> np.ndarray:
+        """Advance the error integral over one period with the configured anti-windup."""
+        dt = self.config.dt
+        scheme = self.config.anti_windup
+        if not np.any(saturated) or scheme == 'none':
+            return z + dt * error
+        if scheme == 'clamp':
+            # Integrating e_i moves u_i by K_z[i, i] e_i dt; stop where that deepens saturation.
+            push = np.diag(self._integral_gain) * error * np.sign(u_unsaturated)
+            frozen = saturated & (push > 0.0)
+            return z + dt * np.where(frozen, 0.0, error)
+        correction = np.linalg.solve(self._integral_gain, u - u_unsaturated)
+        return z + dt * (error + correction / self.config.anti_windup_time)
