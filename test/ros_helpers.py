@@ -34,6 +34,7 @@ class RosGraph:
     """
 
     def __init__(self, domain_id: int, executor_kind: str = 'events') -> None:
+        """Initialise the context on ``domain_id`` and create the executor."""
         self.domain_id = domain_id
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id,

@@ -36,8 +36,8 @@ from alqg_ros.core.model import PARAM_NAMES
 from alqg_ros.core.timebase import step_count, step_from_stamp_ns
 from alqg_ros.ros import conversions
 from alqg_ros.ros.node_common import run_node, ThrottledLog, use_sim_time_by_default
-from alqg_ros.ros.parameters import (adapter_config, CONTROLLER_PARAMETERS,
-                                     controller_config, declare_node_parameters)
+from alqg_ros.ros.parameters import (adapter_config, controller_config,
+                                     CONTROLLER_PARAMETERS, declare_node_parameters)
 from alqg_ros.ros.qos import qos, topic
 
 #: Name of the status in ``alqg/params``.
@@ -63,6 +63,7 @@ class ControllerNode(Node):
     """
 
     def __init__(self, node_name: str = 'controller', **kwargs: Any) -> None:
+        """Declare the parameters, build the core controller, create the endpoints."""
         super().__init__(node_name, **kwargs)
         use_sim_time_by_default(self)
         self._values = declare_node_parameters(self, CONTROLLER_PARAMETERS,
@@ -115,7 +116,7 @@ class ControllerNode(Node):
     # ----------------------------------------------------------------------------------------
     @property
     def controller(self) -> AdaptiveLqgController:
-        """The core controller."""
+        """Return the core controller."""
         return self._controller
 
     def _on_parameters(self, changes: Dict[str, Any]) -> Optional[str]:

@@ -36,6 +36,7 @@ class GraphMonitor(Node):
     """
 
     def __init__(self, dt: float, node_name: str = 'alqg_monitor', **kwargs: Any) -> None:
+        """Create the subscriptions."""
         super().__init__(node_name, **kwargs)
         self._dt = float(dt)
         self.series: Dict[str, Dict[int, np.ndarray]] = {

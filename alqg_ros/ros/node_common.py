@@ -26,6 +26,7 @@ class ThrottledLog:
     """
 
     def __init__(self, logger: Any, period: float = 1.0) -> None:
+        """Start with nothing logged."""
         self._logger = logger
         self._period = period
         self._last = {}

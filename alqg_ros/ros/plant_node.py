@@ -75,6 +75,7 @@ class PlantNode(Node):
     """
 
     def __init__(self, node_name: str = 'plant', **kwargs: Any) -> None:
+        """Declare the parameters, build the core plant, create the endpoints."""
         super().__init__(node_name, **kwargs)
         self._values = declare_node_parameters(self, PLANT_PARAMETERS + EXTRA_PARAMETERS,
                                                self._on_parameters)
@@ -127,22 +128,22 @@ class PlantNode(Node):
     # ----------------------------------------------------------------------------------------
     @property
     def plant(self) -> Plant:
-        """The core plant (read-only use)."""
+        """Return the core Plant object, for reading its state."""
         return self._plant
 
     @property
     def done(self) -> bool:
-        """True once ``duration`` has run (never for ``duration = 0``)."""
+        """Return True once ``duration`` has run (never for ``duration = 0``)."""
         return self._done
 
     @property
     def started(self) -> bool:
-        """True once step 0 was published."""
+        """Return True once step 0 was published."""
         return self._started
 
     @property
     def failed(self) -> Optional[str]:
-        """Why the plant gave up (startup timeout), else None."""
+        """Return why the plant gave up (startup timeout), else None."""
         return getattr(self, '_failure', None)
 
     def _on_parameters(self, changes: Dict[str, Any]) -> Optional[str]:

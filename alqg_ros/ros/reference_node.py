@@ -50,6 +50,7 @@ class ReferenceNode(Node):
     """
 
     def __init__(self, node_name: str = 'reference', **kwargs: Any) -> None:
+        """Declare the parameters, build the square wave, create the endpoints."""
         super().__init__(node_name, **kwargs)
         use_sim_time_by_default(self)
         self._values = declare_node_parameters(self, REFERENCE_PARAMETERS, self._on_parameters)
