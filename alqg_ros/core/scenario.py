@@ -6,9 +6,12 @@ builds these objects. The defaults are the paper's chapter 2 set-up: a 1 s run a
 the 4 Hz square-wave reference and the initial state ``[2.1, 1.5, 0, 0]``.
 """
 
+import dataclasses
 from dataclasses import dataclass, field
 import math
-from typing import Optional
+from typing import Any, Dict, Mapping, Optional
+
+import numpy as np
 
 from alqg_ros.core.controller import ControllerConfig
 from alqg_ros.core.errors import InputTypeError, ScenarioError
@@ -16,6 +19,18 @@ from alqg_ros.core.plant import PlantConfig
 from alqg_ros.core.reference import SquareWave
 from alqg_ros.core.timebase import step_count
 from alqg_ros.core.validation import positive_scalar
+
+#: Version of the scenario file schema (the ``version`` key of config/*.yaml).
+SCHEMA_VERSION = 1
+#: Keys of each truth variation kind besides ``kind`` (``truth.variation`` in a file).
+VARIATION_KEYS = {
+    'constant': (),
+    'sine': ('amplitude', 'frequency', 'phase'),
+    'step': ('factors', 'step_time'),
+}
+#: ControllerConfig fields that a scenario file sets from other sections (dt, constants,
+#: adapter), not from ``controller``.
+CONTROLLER_FROM_ELSEWHERE = ('dt', 'constants', 'adapter')
 
 
 @dataclass(frozen=True, eq=False)
@@ -87,3 +102,63 @@ class Scenario:
     def n_steps(self) -> int:
         """Number of control steps, ``round(duration / dt)``."""
         return step_count(self.duration, self.dt)
+
+
+def _plain(value: Any) -> Any:
+    """Turn dataclasses, arrays and tuples into plain lists, dicts and Python scalars."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {item.name: _plain(getattr(value, item.name))
+                for item in dataclasses.fields(value)}
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def scenario_config(scenario: Scenario) -> Dict[str, Any]:
+    """
+    Return the exact resolved configuration of a scenario in the file schema.
+
+    Every default is written out, so the dict records the run completely;
+    :func:`alqg_ros.experiments.scenario_file.scenario_from_dict` rebuilds an equal scenario
+    from it.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+
+    Returns
+    -------
+    dict
+        Plain lists, dicts, strings and numbers (JSON and YAML serialisable).
+
+    """
+    plant = scenario.plant
+    truth = plant.truth
+    variation: Dict[str, Any] = {'kind': truth.variation}
+    for key in VARIATION_KEYS[truth.variation]:
+        variation[key] = _plain(getattr(truth, key))
+    controller = {item.name: _plain(getattr(scenario.controller, item.name))
+                  for item in dataclasses.fields(ControllerConfig)
+                  if item.name not in CONTROLLER_FROM_ELSEWHERE}
+    return {
+        'version': SCHEMA_VERSION,
+        'name': scenario.name,
+        'description': scenario.description,
+        'duration': scenario.duration,
+        'dt': scenario.dt,
+        'reference': {'kind': 'square_wave', **_plain(scenario.reference)},
+        'truth': {'theta': list(truth.nominal), 'x0': list(plant.x0), 'variation': variation},
+        'constants': _plain(plant.constants),
+        'noise': {'sensor_std': list(plant.sensor_noise_std),
+                  'process_std': list(plant.process_noise_std), 'seed': plant.seed},
+        'integrator': _plain(plant.integrator),
+        'controller': controller,
+        'adapter': _plain(scenario.controller.adapter),
+    }

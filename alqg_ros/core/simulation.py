@@ -15,7 +15,7 @@ from alqg_ros.core.controller import AdaptiveLqgController
 from alqg_ros.core.errors import InputTypeError
 from alqg_ros.core.plant import Plant
 from alqg_ros.core.run_record import RunRecord, RunRecordBuilder
-from alqg_ros.core.scenario import Scenario
+from alqg_ros.core.scenario import Scenario, scenario_config
 from alqg_ros.core.timebase import step_time
 
 #: Signature of the progress callback: ``progress(steps_done, steps_total)``.
@@ -34,13 +34,13 @@ def run_offline(scenario: Scenario, progress: Optional[ProgressCallback] = None,
     progress : callable, optional
         Called as ``progress(k + 1, N)`` after every step (for a progress bar).
     meta : dict, optional
-        Extra metadata merged into the record's ``meta`` (for example the resolved
-        configuration from :func:`alqg_ros.experiments.scenario_file.scenario_to_dict`).
+        Extra metadata merged into the record's ``meta``.
 
     Returns
     -------
     RunRecord
         N samples; ``meta`` holds ``scenario``, ``description``, ``source``, ``adapter``,
+        ``config`` (the resolved configuration, :func:`~alqg_ros.core.scenario.scenario_config`),
         ``n_steps``, ``riccati_fallbacks``, ``riccati_failures``, ``bound_hits_lower`` and
         ``bound_hits_upper`` (steps at which each parameter was projected onto a bound),
         ``rk_substeps`` and ``rk_rejected`` of the plant integrator.
@@ -90,6 +90,7 @@ def run_offline(scenario: Scenario, progress: Optional[ProgressCallback] = None,
         'rk_substeps': plant.rk_substeps,
         'rk_rejected': plant.rk_rejected,
         'runner': 'offline',
+        'config': scenario_config(scenario),
     }
     record_meta.update(meta or {})
     return builder.build(meta=record_meta)

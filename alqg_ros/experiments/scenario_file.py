@@ -47,25 +47,17 @@ from alqg_ros.core.model import RobotConstants
 from alqg_ros.core.plant import (INTEGRATOR_METHODS, IntegratorOptions, PlantConfig,
                                  TruthSchedule, VARIATIONS)
 from alqg_ros.core.reference import SquareWave
-from alqg_ros.core.scenario import Scenario
+from alqg_ros.core.scenario import (CONTROLLER_FROM_ELSEWHERE as _CONTROLLER_FROM_ELSEWHERE,
+                                    Scenario, scenario_config, SCHEMA_VERSION,
+                                    VARIATION_KEYS as _VARIATION_KEYS)
 
-#: Current schema version (the ``version`` key).
-SCHEMA_VERSION = 1
 #: The paper's five experiments (chapter 2), in the paper's order; ``'all'`` selects them.
 PAPER_SCENARIOS = ('known', 'uncertain', 'adapted', 'time_varying', 'time_varying_adapted')
 #: Kinds of reference signal.
 REFERENCE_KINDS = ('square_wave',)
 
-#: Keys of each variation kind besides ``kind``.
-_VARIATION_KEYS = {
-    'constant': (),
-    'sine': ('amplitude', 'frequency', 'phase'),
-    'step': ('factors', 'step_time'),
-}
 _TOP_KEYS = ('version', 'name', 'description', 'duration', 'dt', 'reference', 'truth',
              'constants', 'noise', 'integrator', 'controller', 'adapter')
-#: ControllerConfig fields that come from other sections of the file.
-_CONTROLLER_FROM_ELSEWHERE = ('dt', 'constants', 'adapter')
 
 PathLike = Union[str, os.PathLike]
 
@@ -591,28 +583,14 @@ def resolve_scenarios(selection: str) -> List[Scenario]:
     return [load_scenario(part) for part in parts]
 
 
-def _plain(value: Any) -> Any:
-    """Turn dataclasses, arrays and tuples into plain lists, dicts and Python scalars."""
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {item.name: _plain(getattr(value, item.name))
-                for item in dataclasses.fields(value)}
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, Mapping):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
 def scenario_to_dict(scenario: Scenario) -> Dict[str, Any]:
     """
     Return the exact resolved configuration of a scenario in the file schema.
 
     Every default is written out, so the dict records the run completely and
-    ``scenario_from_dict(scenario_to_dict(s))`` rebuilds an equal scenario.
+    ``scenario_from_dict(scenario_to_dict(s))`` rebuilds an equal scenario. (The conversion
+    lives in :func:`alqg_ros.core.scenario.scenario_config`, so the offline runner records it
+    without importing this module.)
 
     Parameters
     ----------
@@ -625,26 +603,4 @@ def scenario_to_dict(scenario: Scenario) -> Dict[str, Any]:
         Plain lists, dicts, strings and numbers (JSON and YAML serialisable).
 
     """
-    plant = scenario.plant
-    truth = plant.truth
-    variation: Dict[str, Any] = {'kind': truth.variation}
-    for key in _VARIATION_KEYS[truth.variation]:
-        variation[key] = _plain(getattr(truth, key))
-    controller = {item.name: _plain(getattr(scenario.controller, item.name))
-                  for item in dataclasses.fields(ControllerConfig)
-                  if item.name not in _CONTROLLER_FROM_ELSEWHERE}
-    return {
-        'version': SCHEMA_VERSION,
-        'name': scenario.name,
-        'description': scenario.description,
-        'duration': scenario.duration,
-        'dt': scenario.dt,
-        'reference': {'kind': 'square_wave', **_plain(scenario.reference)},
-        'truth': {'theta': list(truth.nominal), 'x0': list(plant.x0), 'variation': variation},
-        'constants': _plain(plant.constants),
-        'noise': {'sensor_std': list(plant.sensor_noise_std),
-                  'process_std': list(plant.process_noise_std), 'seed': plant.seed},
-        'integrator': _plain(plant.integrator),
-        'controller': controller,
-        'adapter': _plain(scenario.controller.adapter),
-    }
+    return scenario_config(scenario)

@@ -1,0 +1,108 @@
+"""
+``alqg sim``: run scenarios offline (no ROS) and write series, figures and metrics.
+
+Examples
+--------
+::
+
+    alqg sim --scenario all --out out/sim          # the paper's five experiments
+    alqg sim --scenario adapted --out out/adapted --no-plots
+    alqg sim --scenario config/my_run.yaml --out out/mine
+
+"""
+
+import argparse
+import sys
+from typing import Dict
+
+from alqg_ros.core.errors import AlqgError
+from alqg_ros.core.run_record import RunRecord
+from alqg_ros.core.simulation import run_offline
+from alqg_ros.experiments.outputs import write_outputs
+from alqg_ros.experiments.scenario_file import resolve_scenarios
+from alqg_ros.experiments.tables import metrics_table
+
+#: Runs of at least this many steps get a progress bar (when stderr is a terminal or forced).
+PROGRESS_MIN_STEPS = 2000
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """
+    Add the options of ``alqg sim`` to ``parser``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser.
+
+    """
+    parser.add_argument('--scenario', default='all', metavar='NAME|all|PATH',
+                        help='scenario name in config/, a YAML path, a comma-separated list, or '
+                             "'all' for the paper's five (default: all)")
+    parser.add_argument('--out', default='out/sim', metavar='DIR',
+                        help='output directory (default: out/sim)')
+    parser.add_argument('--no-plots', action='store_true', help='skip the PNG figures')
+    parser.add_argument('--progress', choices=('auto', 'always', 'never'), default='auto',
+                        help='progress bar on long runs: auto (terminal only), always, never')
+
+
+def _progress_bar(name: str, steps: int, mode: str):
+    """Return a tqdm bar and its callback, or (None, None) when no bar is wanted."""
+    quiet = steps < PROGRESS_MIN_STEPS or not sys.stderr.isatty()
+    if mode == 'never' or (mode == 'auto' and quiet):
+        return None, None
+    from tqdm import tqdm
+    bar = tqdm(total=steps, desc=name, unit='step', file=sys.stderr, leave=False,
+               mininterval=0.5)
+
+    def callback(done: int, total: int) -> None:
+        bar.update(done - bar.n)
+
+    return bar, callback
+
+
+def run(args: argparse.Namespace) -> int:
+    """
+    Run ``alqg sim``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options (see :func:`add_arguments`).
+
+    Returns
+    -------
+    int
+        0 on success, 2 when a scenario cannot be loaded or run.
+
+    """
+    try:
+        scenarios = resolve_scenarios(args.scenario)
+    except AlqgError as error:
+        print(f'alqg sim: {error}', file=sys.stderr)
+        return 2
+    names = [scenario.name for scenario in scenarios]
+    if len(set(names)) != len(names):
+        print(f'alqg sim: scenario names must be unique, got {names}', file=sys.stderr)
+        return 2
+    records: Dict[str, RunRecord] = {}
+    for scenario in scenarios:
+        bar, callback = _progress_bar(scenario.name, scenario.n_steps,
+                                      getattr(args, 'progress', 'auto'))
+        try:
+            records[scenario.name] = run_offline(scenario, progress=callback)
+        except AlqgError as error:
+            print(f'alqg sim: scenario {scenario.name!r} failed: {error}', file=sys.stderr)
+            return 2
+        finally:
+            if bar is not None:
+                bar.close()
+        meta = records[scenario.name].meta
+        print(f'{scenario.name}: {meta["n_steps"]} steps, riccati fallbacks '
+              f'{meta["riccati_fallbacks"]}, failures {meta["riccati_failures"]}',
+              file=sys.stderr)
+    summary = write_outputs(records, args.out, plots=not args.no_plots,
+                            title='Offline metrics (alqg sim)')
+    print(metrics_table(summary.metrics, with_definitions=False), end='')
+    print(f'wrote {summary.out_dir}/', file=sys.stderr)
+    return 0
