@@ -349,6 +349,26 @@ class BagWriter:
         elif self._flush_interval and now - self._chunk_opened >= self._flush_interval:
             self.flush()
 
+    def maybe_flush(self) -> bool:
+        """
+        Close the open chunk if it has been open for ``flush_interval`` seconds.
+
+        Call it from a timer so that a quiet topic's last messages reach the file too.
+
+        Returns
+        -------
+        bool
+            Whether a chunk was closed.
+
+        """
+        with self._lock:
+            if (self._closed or self.failed is not None or self._chunk_opened is None
+                    or not self._flush_interval
+                    or time.monotonic() - self._chunk_opened < self._flush_interval):
+                return False
+            self.flush()
+            return True
+
     def flush(self) -> None:
         """Close the open chunk and hand everything written so far to the OS."""
         with self._lock:

@@ -260,11 +260,20 @@ class RecorderNode(Node):
         self._skipped: Dict[str, str] = {}
         self.received = 0
         self.error: Optional[BaseException] = None
-        self._discovery_timer = self.create_timer(period, self.discover)
+        self._discovery_timer = self.create_timer(period, self._on_timer)
         self.get_logger().info(f'recording to {self.writer.path}')
         self.discover()
 
     # -- discovery -------------------------------------------------------------------------
+    def _on_timer(self) -> None:
+        self.discover()
+        if self.error is None:
+            try:
+                self.writer.maybe_flush()
+            except BagError as error:
+                self.error = error
+                self.get_logger().error(f'recording stopped: {error}')
+
     def wants(self, topic: str) -> bool:
         """
         Return whether ``topic`` is selected by the ``topics`` list or the regex.
