@@ -155,6 +155,11 @@ class RecorderNode(Node):
         Regular expression (full match) of topics to record (parameter ``topic_regex``).
     compression : str, optional
         ``zstd``, ``lz4`` or ``none`` chunk compression (parameter ``compression``).
+    message_info : bool, optional
+        Take publish time and sequence number with each message (parameter
+        ``message_info``, default true). Pass ``False`` when the node is spun by rclpy's
+        ``EventsExecutor``, which cannot deliver message info (``publish_time`` then equals
+        the receive time).
     node_name : str
         Node name.
     **node_kwargs
@@ -176,8 +181,8 @@ class RecorderNode(Node):
 
     def __init__(self, output_dir: Optional[str] = None, bag_name: Optional[str] = None,
                  topics: Optional[Sequence[str]] = None, topic_regex: Optional[str] = None,
-                 compression: Optional[str] = None, node_name: str = 'recorder',
-                 **node_kwargs) -> None:
+                 compression: Optional[str] = None, message_info: Optional[bool] = None,
+                 node_name: str = 'recorder', **node_kwargs) -> None:
         """Declare the parameters, create the bag and start discovering topics."""
         overrides = list(node_kwargs.pop('parameter_overrides', []))
         given = {'output_dir': output_dir, 'bag_name': bag_name, 'topic_regex': topic_regex,
@@ -185,6 +190,8 @@ class RecorderNode(Node):
         for key, value in given.items():
             if value is not None:
                 overrides.append(Parameter(key, Parameter.Type.STRING, value))
+        if message_info is not None:
+            overrides.append(Parameter('message_info', Parameter.Type.BOOL, bool(message_info)))
         if topics is not None:
             overrides.append(Parameter('topics', Parameter.Type.STRING_ARRAY, list(topics)))
         super().__init__(node_name, parameter_overrides=overrides, **node_kwargs)
