@@ -288,6 +288,20 @@ def _register_lazy_kinds() -> None:
             ADAPTER_KINDS[kind] = getattr(importlib.import_module(module), name)
 
 
+def adapter_kinds() -> Tuple[str, ...]:
+    """
+    Return the names of every adapter kind, sorted.
+
+    Returns
+    -------
+    tuple of str
+        The kinds :func:`make_adapter` accepts.
+
+    """
+    _register_lazy_kinds()
+    return tuple(sorted(ADAPTER_KINDS))
+
+
 def make_adapter(config: AdapterConfig, constants: Optional[object] = None) -> Adapter:
     """
     Build the adapter that ``config.kind`` names.
