@@ -165,6 +165,8 @@ def test_step_variation_and_noise_fit_the_schema(tmp_path):
     ('controller.r', [0.0, 1.0], r'controller: r must be positive definite'),
     ('controller.initial_estimate', 'guess', r'controller: initial_estimate must be one of'),
     ('duration', 0.0005, r'duration: expected a finite number in \[0\.001, 3600\]'),
+    ('truth.variation', {'kind': 'step', 'step_time': 2.0},
+     r'truth\.variation\.step_time: expected a finite number in \[0, 1\]'),
     # missing required keys
     ('truth.theta', _DELETE, r'truth\.theta: required key is missing'),
     ('controller.theta0', _DELETE, r'controller\.theta0: required key is missing'),

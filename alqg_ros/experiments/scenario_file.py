@@ -317,13 +317,19 @@ def _build(source: str, data: Any, stem: str) -> Scenario:
         if owners and kind not in owners:
             raise ScenarioError(f'{source}: {var.key(key)}: only used by kind '
                                 f'{" or ".join(owners)}, but truth.variation.kind is {kind}')
-    truth = TruthSchedule(
-        nominal=theta, variation=kind,
-        amplitude=var.number('amplitude', default=1.0, low=0.0, high=1.0),
-        frequency=var.number('frequency', default=2.0, low=0.0, high=nyquist, low_open=True),
-        phase=var.number('phase', default=0.0),
-        factors=var.vector('factors', 3, default=(1.0, 1.0, 1.0), low=0.0),
-        step_time=var.number('step_time', default=0.5, low=0.0, high=duration))
+    shape: Dict[str, Any] = {}
+    if kind == 'sine':
+        shape = {
+            'amplitude': var.number('amplitude', default=1.0, low=0.0, high=1.0),
+            'frequency': var.number('frequency', default=2.0, low=0.0, high=nyquist,
+                                    low_open=True),
+            'phase': var.number('phase', default=0.0)}
+    elif kind == 'step':
+        shape = {
+            'factors': var.vector('factors', 3, default=(1.0, 1.0, 1.0), low=0.0),
+            'step_time': var.number('step_time', default=0.5 * duration, low=0.0,
+                                    high=duration)}
+    truth = TruthSchedule(nominal=theta, variation=kind, **shape)
     var.finish(('kind',) + _VARIATION_KEYS[kind])
     truth_reader.finish(('theta', 'x0', 'variation'))
 
