@@ -69,7 +69,8 @@ class CareSolution:
         ``'newton-bass'`` (Newton-Kleinman from a Bass stabilising gain); a ``'+newton'``
         suffix means the direct result was polished by Newton-Kleinman.
     iterations : int
-        Newton-Kleinman iterations used (0 for an unpolished direct method).
+        Newton-Kleinman iterations used (0 for an unpolished direct method), including those
+        of a rejected warm attempt when ``fallback`` is True.
     residual : float
         Relative residual of ``X`` (see :func:`relative_residual`).
     fallback : bool
@@ -803,5 +804,7 @@ class WarmCareSolver:
             return CareSolution(x, 'newton-warm', iterations, res, False)
         sol = solve_care(a, b, self._q, self._r)
         sol = CareSolution(sol.X, sol.method, iterations + sol.iterations, sol.residual, True)
+        # A fallback means the model jumped: do not extrapolate across the jump.
+        self._count = 0
         self._store(sol.X)
         return sol
