@@ -217,6 +217,9 @@ class RecorderNode(Node):
             description='subscription history: keep_all or keep_last'))
         declare('depth', 10000, ParameterDescriptor(description='depth for keep_last'))
         declare('fsync', False, ParameterDescriptor(description='fsync after every chunk'))
+        declare('custom_data', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+            description='key=value entries for metadata.yaml custom_data (e.g. alqg.dt=0.001, '
+                        'alqg.scenario=NAME, read by alqg report)'))
         declare('executor', 'single', ParameterDescriptor(
             description='single (SingleThreadedExecutor) or events (rclpy EventsExecutor, '
                         'faster, needs message_info:=false)'))
@@ -258,7 +261,15 @@ class RecorderNode(Node):
         if value('executor').value == 'events' and self._with_info:
             raise ParameterError('executor:=events cannot deliver message info in rclpy 7.1; '
                                  'set message_info:=false (publish_time = receive time)')
+        custom_data = {}
+        custom = self.get_parameter_or('custom_data', Parameter('custom_data', value=[]))
+        for entry in custom.value or []:
+            key, sep, text = entry.partition('=')
+            if not sep or not key:
+                raise ParameterError(f'custom_data entries must be key=value, got {entry!r}')
+            custom_data[key] = text
         self.writer = BagWriter(out_dir, value('bag_name').value, compression=self._compression,
+                                custom_data=custom_data,
                                 chunk_size=int(value('chunk_size').value),
                                 flush_interval=float(value('flush_interval').value),
                                 fsync=bool(value('fsync').value))

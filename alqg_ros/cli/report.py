@@ -1,0 +1,123 @@
+"""
+``alqg report BAG... --out DIR``: figures, metrics and tables from recorded bags.
+
+Each bag is read back into a :class:`alqg_ros.core.run_record.RunRecord`
+(:func:`alqg_ros.bag.reader.read_run_record`) and all of them go through
+:func:`alqg_ros.experiments.outputs.write_outputs`, the code path of ``alqg sim``: the same
+per-scenario series, figures and ``metrics.json`` / ``metrics.md``; with several bags the
+metrics table has one row per bag, side by side (the comparison table), and ``report.json``
+lists which bag gave which row. A bag that lacks a needed topic is refused with a message
+naming the missing topics; a bag without summary (recorder killed) is refused with a pointer
+to ``--recover``.
+"""
+
+import argparse
+import os
+import sys
+from typing import Dict, List, Sequence
+
+from alqg_ros.core.errors import AlqgError
+
+
+def write_report(bag_dirs: Sequence[str], out_dir: str, namespace: str = '/alqg',
+                 plots: bool = True, recover_truncated: bool = False) -> Dict[str, object]:
+    """
+    Turn bags into the offline runner's outputs.
+
+    Parameters
+    ----------
+    bag_dirs : sequence of str
+        Bag directories (or .mcap files), in table order.
+    out_dir : str
+        Output directory (created).
+    namespace : str
+        Namespace of the graph's topics in the bags.
+    plots : bool
+        Write the figures.
+    recover_truncated : bool
+        Run :func:`alqg_ros.bag.recover` first on bags that have no ``metadata.yaml``.
+
+    Returns
+    -------
+    dict
+        ``metrics`` (name -> metric -> value), ``bags`` (name -> bag path), ``table``
+        (Markdown), ``out_dir``.
+
+    Raises
+    ------
+    MissingTopicsError
+        If a bag lacks needed topics (named in the message).
+    BagFormatError
+        If a bag is incomplete or malformed.
+
+    """
+    from alqg_ros.bag import recover
+    from alqg_ros.bag.reader import read_run_records
+    from alqg_ros.experiments.outputs import write_json, write_outputs
+
+    if not bag_dirs:
+        from alqg_ros.core.errors import ParameterError
+        raise ParameterError('write_report needs at least one bag, got none')
+    bags: List[str] = []
+    for bag in bag_dirs:
+        bag = str(bag)
+        directory = bag if os.path.isdir(bag) else os.path.dirname(bag)
+        if recover_truncated and not os.path.exists(os.path.join(directory, 'metadata.yaml')):
+            recover(bag)
+        bags.append(bag)
+    records, names = read_run_records(bags, namespace=namespace)
+    title = 'Metrics from bags (alqg report)' if len(bags) > 1 else (
+        f'Metrics from bag {os.path.basename(os.path.normpath(bags[0]))} (alqg report)')
+    summary = write_outputs(records, out_dir, plots=plots, title=title)
+    provenance = {name: os.path.abspath(bag) for name, bag in zip(names, bags)}
+    write_json({'bags': provenance, 'metrics': summary.metrics},
+               os.path.join(str(summary.out_dir), 'report.json'))
+    return {'metrics': summary.metrics, 'bags': provenance, 'table': summary.table,
+            'out_dir': str(summary.out_dir)}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """
+    Add the options of ``alqg report``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser.
+
+    """
+    parser.add_argument('bags', nargs='+', metavar='BAG',
+                        help='bag directories written by the recorder (or ros2 bag record)')
+    parser.add_argument('--out', required=True, metavar='DIR', help='output directory')
+    parser.add_argument('--namespace', default='/alqg',
+                        help='namespace of the graph topics in the bags (default /alqg)')
+    parser.add_argument('--no-plots', action='store_true', help='skip the PNG figures')
+    parser.add_argument('--recover', action='store_true',
+                        help='first recover bags left without metadata.yaml by a killed '
+                             'recorder (alqg_ros.bag.recover)')
+
+
+def run(args: argparse.Namespace) -> int:
+    """
+    Run ``alqg report``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options (see :func:`add_arguments`).
+
+    Returns
+    -------
+    int
+        0 on success, 2 when a bag cannot be used.
+
+    """
+    try:
+        result = write_report(args.bags, args.out, namespace=args.namespace,
+                              plots=not args.no_plots, recover_truncated=args.recover)
+    except (AlqgError, OSError) as error:
+        print(f'alqg report: {error}', file=sys.stderr)
+        return 2
+    print(result['table'], end='' if result['table'].endswith('\n') else '\n')
+    print(f'wrote {result["out_dir"]}/', file=sys.stderr)
+    return 0
