@@ -335,8 +335,6 @@ def plot_comparison(runs: Mapping[str, Mapping[str, object]], path: Path,
     axes[0, 2].set_yscale('symlog', linthresh=15.0)
     for axis in axes[1]:
         axis.set_xlabel('t [s]')
-    axes[1, 1].set_yscale('log')
-    axes[1, 2].set_yscale('log')
     axes[0, 0].legend(fontsize=7, loc='lower right')
     axes[1, 0].legend(fontsize=7, loc='upper right')
     figure.suptitle(title)
