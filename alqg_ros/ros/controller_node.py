@@ -112,6 +112,7 @@ class ControllerNode(Node):
             'stale_measurements': 0, 'riccati_fallbacks': 0, 'riccati_failures': 0,
             'bound_hits': 0, 'restarts': 0}
         self.last_step: Optional[ControllerStep] = None
+        self._last_level: Optional[int] = None
 
     # ----------------------------------------------------------------------------------------
     @property
@@ -249,10 +250,14 @@ class ControllerNode(Node):
         self._pub_estimate.publish(conversions.state_message(stamp, step.x_hat))
         self._pub_command.publish(conversions.array_message(step.u))
         self._pub_theta.publish(conversions.array_message(step.theta))
-        self._pub_params.publish(self._diagnostics(stamp, step, on_bound))
+        level, diagnostics = self._diagnostics(stamp, step, on_bound)
+        if (step.k % self._values['params_period'] == 0 or level != self._last_level
+                or step.riccati_failed or step.riccati_fallback):
+            self._pub_params.publish(diagnostics())
+            self._last_level = level
 
     def _diagnostics(self, stamp: int, step: ControllerStep, on_bound: bool) -> Any:
-        """Build the ``alqg/params`` DiagnosticArray of a step."""
+        """Return the level of a step and a function building its DiagnosticArray."""
         problems = []
         level = conversions.LEVEL_OK
         if step.riccati_failed:
@@ -270,11 +275,17 @@ class ControllerNode(Node):
                 and self._controller.k - self._last_reject_k <= self._warn_steps):
             level = max(level, conversions.LEVEL_WARN)
             problems.append('inputs rejected')
+        counters = dict(self.counters)
+        return level, lambda: self._build_status(stamp, step, level, problems, counters)
+
+    def _build_status(self, stamp: int, step: ControllerStep, level: int, problems: List[str],
+                      counters: Dict[str, int]) -> Any:
+        """Build the ``alqg/params`` DiagnosticArray of a step."""
         values: Dict[str, object] = {name: float(v) for name, v in zip(PARAM_NAMES, step.theta)}
         values.update({'step': step.k,
                        'at_lower': ','.join(n for n, f in zip(PARAM_NAMES, step.at_lower) if f),
                        'at_upper': ','.join(n for n, f in zip(PARAM_NAMES, step.at_upper) if f)})
-        values.update(self.counters)
+        values.update(counters)
         status = conversions.diagnostic_status(
             STATUS_NAME, level, '; '.join(problems) if problems else 'ok', values)
         return conversions.diagnostic_array(stamp, [status])

@@ -226,6 +226,12 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     ParamSpec('expected_subscribers', 'integer', 1,
               'joint_states subscribers (controller, monitor, recorder) to wait for before '
               'step 0', 0, 1000),
+    ParamSpec('expected_truth_subscribers', 'integer', 0,
+              'ground-truth and /clock subscribers (monitor, recorder) to wait for before '
+              'step 0', 0, 1000),
+    ParamSpec('diagnostics_period', 'integer', 100,
+              'publish the plant status on /diagnostics every this many steps', 1, 10 ** 9,
+              dynamic=True),
     ParamSpec('startup_timeout', 'double', 30.0,
               'wall-clock s to wait for the controller and the subscribers before step 0',
               0.0, 3600.0, low_open=True),
@@ -251,9 +257,9 @@ CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               choices=('zoh', 'euler')),
     ParamSpec('initial_estimate', 'string', 'measurement', 'x_hat_0 = y_0 or zero',
               choices=('measurement', 'zero')),
-    ParamSpec('adapter.kind', 'string', 'paper', 'parameter adapter (paper: eq. 1.23)',
-              choices=('none', 'paper', 'normalised', 'oracle', 'rls', 'lyapunov',
-                       'integral')),
+    ParamSpec('adapter.kind', 'string', 'paper',
+              'parameter adapter: paper (eq. 1.23), none, or another kind the core registers '
+              '(rls, oracle...); checked by the core'),
     ParamSpec('adapter.gamma', 'double_array', [0.01, 0.01, 0.01],
               'proportional error coefficients gamma_p of eq. 1.23 (k_f, k_bw_r, k_bw_l)',
               0.0, 1e6, 3, dynamic=True),
@@ -265,6 +271,22 @@ CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     ParamSpec('adapter.friction_error', 'string', 'mean',
               'how the shared k_f combines the two wheel-rate errors',
               choices=('mean', 'sum', 'right', 'left')),
+    ParamSpec('adapter.options_json', 'string', '{}',
+              'options of other adapter kinds (for example rls) as a JSON object'),
+    ParamSpec('integral_action', 'bool', False,
+              'augment the LQR with the wheel-rate error integral (off: the paper)'),
+    ParamSpec('integral_weight', 'double_array', [1.25e5, 1.25e5],
+              'cost weights of the two integral states', 0.0, 1e15, 2, low_open=True),
+    ParamSpec('voltage_limit', 'double', 0.0,
+              'motor driver limit |u| <= voltage_limit in V; 0 means no limit (the paper)',
+              0.0, 1e9),
+    ParamSpec('anti_windup', 'string', 'clamp', 'anti-windup of the integral under the limit',
+              choices=('clamp', 'back_calculation', 'none')),
+    ParamSpec('anti_windup_time', 'double', 0.005, 'back-calculation time constant in s',
+              0.0, 1e3, low_open=True),
+    ParamSpec('params_period', 'integer', 10,
+              'publish alqg/params every this many steps (and at once when its level '
+              'changes); param_estimates is published every step', 1, 10 ** 9, dynamic=True),
     ParamSpec('max_rate', 'double', 1e4,
               'measured wheel rates larger than this (rad/s) are rejected as absurd', 0.0, 1e12,
               low_open=True, dynamic=True),
@@ -535,7 +557,7 @@ def adapter_config(values: Mapping[str, Any], base: Any = None) -> Any:
     values : mapping
         Every parameter of :data:`CONTROLLER_PARAMETERS`.
     base : AdapterConfig, optional
-        Configuration whose other fields (``options``) are kept.
+        Unused; kept for callers that pass the current configuration.
 
     Returns
     -------
@@ -543,8 +565,17 @@ def adapter_config(values: Mapping[str, Any], base: Any = None) -> Any:
         The configuration.
 
     """
+    import json
+
     from alqg_ros.core.adapters import AdapterConfig, ParameterBounds
-    options = dict(getattr(base, 'options', {}) or {})
+    try:
+        options = json.loads(values['adapter.options_json'])
+    except ValueError as error:
+        raise ParameterError(f'adapter.options_json must be a JSON object, got '
+                             f'{values["adapter.options_json"]!r}: {error}') from error
+    if not isinstance(options, dict):
+        raise ParameterError(f'adapter.options_json must be a JSON object, got '
+                             f'{values["adapter.options_json"]!r}')
     return AdapterConfig(
         kind=values['adapter.kind'], gamma=tuple(values['adapter.gamma']),
         bounds=ParameterBounds(lower=np.array(values['adapter.lower']),
@@ -576,7 +607,11 @@ def controller_config(values: Mapping[str, Any]) -> Any:
         process_noise=np.array(values['kalman.process_noise']).reshape(4, 4),
         adapter=adapter_config(values),
         observer_discretisation=values['observer_discretisation'],
-        initial_estimate=values['initial_estimate'])
+        initial_estimate=values['initial_estimate'],
+        integral_action=bool(values['integral_action']),
+        integral_weight=tuple(values['integral_weight']),
+        voltage_limit=values['voltage_limit'] if values['voltage_limit'] > 0.0 else None,
+        anti_windup=values['anti_windup'], anti_windup_time=values['anti_windup_time'])
 
 
 def square_wave(values: Mapping[str, Any]) -> Any:
@@ -684,10 +719,15 @@ def controller_parameters(config: Any) -> Dict[str, Any]:
         If the adapter has options that parameters cannot carry.
 
     """
+    import json
+
     adapter = config.adapter
-    if getattr(adapter, 'options', None):
-        raise ParameterError(f'adapter options {dict(adapter.options)} have no ROS parameter '
-                             f'yet; only kind, gamma, bounds and friction_error do')
+    try:
+        options = json.dumps(dict(adapter.options or {}), sort_keys=True)
+    except (TypeError, ValueError) as error:
+        raise ParameterError(f'adapter options {dict(adapter.options)} cannot be written as '
+                             f'JSON: {error}') from error
+    limit = getattr(config, 'voltage_limit', None)
     values = {
         'dt': float(config.dt), 'theta0': _floats(config.theta0),
         'lqr.q': _floats(config.q), 'lqr.r': _floats(config.r), 'kalman.w': _floats(config.w),
@@ -698,6 +738,12 @@ def controller_parameters(config: Any) -> Dict[str, Any]:
         'adapter.lower': _floats(adapter.bounds.lower),
         'adapter.upper': _floats(adapter.bounds.upper),
         'adapter.friction_error': str(adapter.friction_error),
+        'adapter.options_json': options,
+        'integral_action': bool(getattr(config, 'integral_action', False)),
+        'integral_weight': _floats(getattr(config, 'integral_weight', (1.25e5, 1.25e5))),
+        'voltage_limit': 0.0 if limit is None else float(limit),
+        'anti_windup': str(getattr(config, 'anti_windup', 'clamp')),
+        'anti_windup_time': float(getattr(config, 'anti_windup_time', 0.005)),
     }
     values.update(robot_parameters(config.constants))
     return values
@@ -888,10 +934,10 @@ def read_params_file(path: str, nodes: Optional[Sequence[str]] = None
                             f'{{ros__parameters: ...}}, got {type(document).__name__}')
     result: Dict[str, Dict[str, Any]] = {node: {} for node in nodes}
     for key, body in document.items():
-        targets = _nodes_of_key(str(key), nodes)
-        if not targets:
+        every = _nodes_of_key(str(key), list(NODE_PARAMETERS))
+        if not every:
             raise ScenarioError(f'{path}: node key {key!r} matches none of the nodes '
-                                f'{nodes} (use /** or /<node>)')
+                                f'{list(NODE_PARAMETERS)} (use /** or /<node>)')
         if not isinstance(body, Mapping) or set(body) != {'ros__parameters'}:
             raise ScenarioError(f'{path}: {key}: expected exactly one key ros__parameters, '
                                 f'got {sorted(body) if isinstance(body, Mapping) else body!r}')
@@ -900,12 +946,14 @@ def read_params_file(path: str, nodes: Optional[Sequence[str]] = None
         for name, value in flat.items():
             if name in BUILTIN_PARAMETERS:
                 continue
-            owners = [node for node in targets if name in spec_map(NODE_PARAMETERS[node])]
+            owners = [node for node in every if name in spec_map(NODE_PARAMETERS[node])]
             if not owners:
-                known = sorted(set().union(*(spec_map(NODE_PARAMETERS[n]) for n in targets)))
+                known = sorted(set().union(*(spec_map(NODE_PARAMETERS[n]) for n in every)))
                 raise ScenarioError(f'{path}: {key}: unknown parameter {name!r}; the '
-                                    f'parameters of {targets} are {known}')
+                                    f'parameters of {every} are {known}')
             for node in owners:
+                if node not in result:
+                    continue
                 spec = spec_map(NODE_PARAMETERS[node])[name]
                 reason = check_value(spec, value)
                 if reason is not None:

@@ -41,18 +41,8 @@ from alqg_ros.core.plant import Plant
 from alqg_ros.core.timebase import period_ns, step_count, step_stamp_ns
 from alqg_ros.ros import conversions
 from alqg_ros.ros.node_common import run_node, ThrottledLog
-from alqg_ros.ros.parameters import (declare_node_parameters, ParamSpec, plant_config,
-                                     PLANT_PARAMETERS)
+from alqg_ros.ros.parameters import declare_node_parameters, plant_config, PLANT_PARAMETERS
 from alqg_ros.ros.qos import qos, topic
-
-#: Extra plant parameters used by the entry script (waits for evaluation subscribers).
-EXTRA_PARAMETERS = (
-    ParamSpec('expected_truth_subscribers', 'integer', 0,
-              'ground-truth subscribers (monitor, recorder) to wait for before step 0',
-              0, 1000),
-    ParamSpec('diagnostics_period', 'integer', 100,
-              'publish the plant status on /diagnostics every this many steps', 1, 10 ** 9),
-)
 
 
 class PlantNode(Node):
@@ -77,7 +67,7 @@ class PlantNode(Node):
     def __init__(self, node_name: str = 'plant', **kwargs: Any) -> None:
         """Declare the parameters, build the core plant, create the endpoints."""
         super().__init__(node_name, **kwargs)
-        self._values = declare_node_parameters(self, PLANT_PARAMETERS + EXTRA_PARAMETERS,
+        self._values = declare_node_parameters(self, PLANT_PARAMETERS,
                                                self._on_parameters)
         values = self._values
         try:

@@ -1,0 +1,697 @@
+"""
+``alqg run``: run scenarios through the ROS 2 node graph (launch is not available here).
+
+By default each node runs in its own process, started with ``sys.executable -m
+alqg_ros.ros.<node>`` (so it works from a source tree and from an install), as launch would:
+output prefixed with the node's name, Ctrl-C or SIGTERM stops every child cleanly, and a child
+that dies stops the run with a non-zero exit that names it. ``--in-process`` puts every node on
+one executor in this process instead.
+
+A monitor node in this process rebuilds the run's arrays from the topics (a
+:class:`~alqg_ros.core.run_record.RunRecord`), so the metrics are computed with the same
+definitions as offline (:func:`alqg_ros.core.metrics.compute_metrics`); the table is printed
+and written, with the series and figures, under ``--out`` (``metrics.json``). The ROS
+parameters of each scenario are written next to them (``<out>/<scenario>/ros_params.yaml``)
+and passed to every node with ``--ros-args --params-file``; a user ``--params-file`` comes
+after it and overrides it.
+
+Domain id: ``--domain-id``, else ``ROS_DOMAIN_ID``, else one reserved with
+:func:`alqg_ros.ros.domain.reserve_domain_id` (a lock file per id; see that module for why
+probing is not used). Discovery stays on localhost unless ``ROS_AUTOMATIC_DISCOVERY_RANGE`` is
+set.
+
+Examples
+--------
+::
+
+    alqg run --scenario adapted --out out/run
+    alqg run --scenario all --record bags --out out/all
+    alqg run --scenario known --mode realtime --duration 2
+    alqg run --scenario adapted --in-process --params-file my.yaml
+
+"""
+
+import argparse
+import dataclasses
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import threading
+import time
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+from alqg_ros.core.errors import AlqgError, ParameterError
+
+#: Node modules started as child processes, in start order (the plant last).
+NODE_MODULES = {
+    'reference': 'alqg_ros.ros.reference_node',
+    'controller': 'alqg_ros.ros.controller_node',
+    'recorder': 'alqg_ros.ros.recorder_node',
+    'plant': 'alqg_ros.ros.plant_node',
+}
+
+#: Topics published by the controller and the reference that the monitor (and the recorder)
+#: must be subscribed to before the plant starts, so that step 0 is recorded.
+_UPSTREAM_TOPICS = ('command', 'state_estimate', 'param_estimates', 'params', 'reference')
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """
+    Add the options of ``alqg run`` to ``parser``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The subcommand's parser.
+
+    """
+    parser.add_argument('--scenario', default='adapted', metavar='NAME|all|PATH',
+                        help='scenario name in config/, a YAML path, a comma-separated list or '
+                             "'all' for the paper's five (default: adapted)")
+    parser.add_argument('--mode', choices=('lockstep', 'realtime'), default='lockstep',
+                        help='lockstep (sim time, deterministic; default) or realtime '
+                             '(wall clock at the control rate)')
+    parser.add_argument('--duration', type=float, default=None, metavar='S',
+                        help="run length in s (default: the scenario's)")
+    parser.add_argument('--params-file', default=None, metavar='FILE',
+                        help='ROS params file passed after the generated one (overrides it)')
+    parser.add_argument('--in-process', action='store_true',
+                        help='run every node in this process on one executor')
+    parser.add_argument('--record', default=None, metavar='DIR',
+                        help='record each run as a bag under DIR (and report over them)')
+    parser.add_argument('--out', default='out/run', metavar='DIR',
+                        help='output directory (default: out/run)')
+    parser.add_argument('--domain-id', type=int, default=None, metavar='N',
+                        help='ROS domain id (default: ROS_DOMAIN_ID or a free one)')
+    parser.add_argument('--executor', choices=('events', 'single'), default='events',
+                        help='rclpy executor of this process (default: events)')
+    parser.add_argument('--timeout', type=float, default=None, metavar='S',
+                        help='wall-clock limit of one run (default: 60 s + 20 ms per step)')
+    parser.add_argument('--no-plots', action='store_true', help='skip the PNG figures')
+
+
+# --------------------------------------------------------------------------------------------
+# Environment
+# --------------------------------------------------------------------------------------------
+
+def choose_domain_id(requested: Optional[int]) -> Tuple[int, str]:
+    """
+    Return the domain id of the run and how it was chosen.
+
+    Parameters
+    ----------
+    requested : int, optional
+        ``--domain-id``.
+
+    Returns
+    -------
+    domain_id : int
+        The id.
+    how : str
+        ``'--domain-id'``, ``'ROS_DOMAIN_ID'`` or ``'reserved'``.
+
+    Raises
+    ------
+    ParameterError
+        If an id is out of 0..232 or none is free.
+
+    """
+    from alqg_ros.ros.domain import reserve_domain_id
+    if requested is not None:
+        domain, how = requested, '--domain-id'
+    elif os.environ.get('ROS_DOMAIN_ID', '').strip():
+        text = os.environ['ROS_DOMAIN_ID'].strip()
+        try:
+            domain = int(text)
+        except ValueError as error:
+            raise ParameterError(f'ROS_DOMAIN_ID must be an integer, got {text!r}') from error
+        how = 'ROS_DOMAIN_ID'
+    else:
+        return reserve_domain_id(), 'reserved'
+    if not 0 <= domain <= 232:
+        raise ParameterError(f'the domain id must be in 0..232, got {domain}')
+    return domain, how
+
+
+def child_environment(domain_id: int) -> Dict[str, str]:
+    """
+    Return the environment of the node processes.
+
+    The directory that holds the imported ``alqg_ros`` package goes first on ``PYTHONPATH``
+    so that children run the same code as this process (source tree or install).
+
+    Parameters
+    ----------
+    domain_id : int
+        ROS domain id.
+
+    Returns
+    -------
+    dict
+        The environment.
+
+    """
+    import alqg_ros
+    env = dict(os.environ)
+    package_parent = str(Path(alqg_ros.__file__).resolve().parents[1])
+    parts = [package_parent] + [p for p in env.get('PYTHONPATH', '').split(os.pathsep) if p]
+    env['PYTHONPATH'] = os.pathsep.join(dict.fromkeys(parts))
+    env['ROS_DOMAIN_ID'] = str(domain_id)
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env.setdefault('OPENBLAS_NUM_THREADS', '1')
+    env.setdefault('OMP_NUM_THREADS', '1')
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+# --------------------------------------------------------------------------------------------
+# Child processes
+# --------------------------------------------------------------------------------------------
+
+class Child:
+    """
+    One node process with its output forwarded, each line prefixed with ``[name]``.
+
+    Parameters
+    ----------
+    name : str
+        Node name.
+    command : list of str
+        The command line.
+    env : dict
+        Its environment.
+    stream : file
+        Where prefixed output goes.
+
+    """
+
+    def __init__(self, name: str, command: List[str], env: Dict[str, str], stream: Any) -> None:
+        """Start the process and the thread that forwards its output."""
+        self.name = name
+        self.command = command
+        self.process = subprocess.Popen(command, env=env, stdout=subprocess.PIPE,
+                                        stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                        start_new_session=True)
+        self.lines: List[str] = []
+        self._stream = stream
+        self._thread = threading.Thread(target=self._forward, daemon=True)
+        self._thread.start()
+
+    def _forward(self) -> None:
+        """Copy the child's output line by line."""
+        for raw in iter(self.process.stdout.readline, b''):
+            line = raw.decode('utf-8', 'replace').rstrip('\n')
+            self.lines.append(line)
+            print(f'[{self.name}] {line}', file=self._stream, flush=True)
+
+    def poll(self) -> Optional[int]:
+        """
+        Return the exit code, or None while running.
+
+        Returns
+        -------
+        int or None
+            The code.
+
+        """
+        return self.process.poll()
+
+    def stop(self, timeout: float = 10.0) -> int:
+        """
+        Stop the process: SIGINT, then SIGTERM, then SIGKILL, each after ``timeout`` / 2.
+
+        Parameters
+        ----------
+        timeout : float
+            Seconds to wait for a clean exit.
+
+        Returns
+        -------
+        int
+            Its exit code.
+
+        """
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            if self.process.poll() is not None:
+                break
+            try:
+                self.process.send_signal(sig)
+                self.process.wait(timeout=timeout / 2)
+            except subprocess.TimeoutExpired:
+                continue
+        if self.process.poll() is None:
+            self.process.kill()
+            self.process.wait()
+        self._thread.join(timeout=2.0)
+        return self.process.returncode
+
+
+def node_command(name: str, params_files: Sequence[str], extra: Sequence[str] = ()) -> List[str]:
+    """
+    Return the command line of one node process.
+
+    Parameters
+    ----------
+    name : str
+        Key of :data:`NODE_MODULES`.
+    params_files : sequence of str
+        ``--params-file`` arguments, in order (later ones override earlier ones).
+    extra : sequence of str
+        More ROS arguments (``-p name:=value``).
+
+    Returns
+    -------
+    list of str
+        ``[sys.executable, '-m', module, '--ros-args', ...]``.
+
+    """
+    command = [sys.executable, '-m', NODE_MODULES[name], '--ros-args']
+    for path in params_files:
+        command += ['--params-file', str(path)]
+    command += list(extra)
+    return command
+
+
+# --------------------------------------------------------------------------------------------
+# One run
+# --------------------------------------------------------------------------------------------
+
+class RunFailed(Exception):
+    """A run stopped early (a child died, a timeout, an interrupt); the message says why."""
+
+    def __init__(self, message: str, code: int = 1) -> None:
+        """Keep the exit code."""
+        super().__init__(message)
+        self.code = code
+
+
+def effective_parameters(scenario: Any, mode: str, user_file: Optional[str]
+                         ) -> Tuple[Dict[str, Dict[str, Any]], Dict[str, Dict[str, Any]]]:
+    """
+    Return the generated parameters of a scenario and the values a user file overrides.
+
+    Parameters
+    ----------
+    scenario : alqg_ros.core.scenario.Scenario
+        The scenario.
+    mode : str
+        ``lockstep`` or ``realtime``.
+    user_file : str, optional
+        ``--params-file``.
+
+    Returns
+    -------
+    generated : dict
+        Node -> parameters written to the generated params file.
+    effective : dict
+        Node -> parameters after the user file (what the nodes will use).
+
+    Raises
+    ------
+    ScenarioError
+        If the user file has a wrong key, type or range.
+
+    """
+    from alqg_ros.ros.parameters import read_params_file, scenario_parameters
+    generated = scenario_parameters(scenario)
+    generated['plant']['mode'] = mode
+    effective = {node: dict(values) for node, values in generated.items()}
+    if user_file:
+        for node, values in read_params_file(user_file).items():
+            effective[node].update(values)
+    return generated, effective
+
+
+def _wait(executor: Any, condition: Any, deadline: float, children: Sequence[Child],
+          stop_flag: Dict[str, Any], what: str, ignore: Sequence[str] = ()) -> None:
+    """Spin until ``condition()``, failing on a dead child, an interrupt or the deadline."""
+    while not condition():
+        if stop_flag.get('signal'):
+            raise RunFailed(f'interrupted by {stop_flag["signal"]}', 130)
+        for child in children:
+            code = child.poll()
+            if code is not None and not (code == 0 and child.name in ignore):
+                tail = '\n'.join(child.lines[-5:])
+                raise RunFailed(f'node {child.name} exited with code {code} while {what}'
+                                + (f'; its last output:\n{tail}' if tail else ''))
+        if time.monotonic() > deadline:
+            raise RunFailed(f'timeout while {what}')
+        executor.spin_once(timeout_sec=0.02)
+
+
+def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
+                 out_dir: Path, stop_flag: Dict[str, Any],
+                 stream: Any = sys.stderr) -> Tuple[Any, Dict[str, Any]]:
+    """
+    Run one scenario through the graph and return its record.
+
+    Parameters
+    ----------
+    scenario : alqg_ros.core.scenario.Scenario
+        The scenario (its duration already overridden).
+    args : argparse.Namespace
+        The options of ``alqg run``.
+    domain_id : int
+        ROS domain id.
+    out_dir : pathlib.Path
+        Directory of this scenario's outputs (params file, run info).
+    stop_flag : dict
+        Set ``stop_flag['signal']`` to stop (from a signal handler).
+    stream : file
+        Where progress and child output go.
+
+    Returns
+    -------
+    record : RunRecord
+        The arrays of the run.
+    info : dict
+        Mode, domain, steps per second, bag directory, the plant's counters.
+
+    Raises
+    ------
+    RunFailed
+        If a node died, the run timed out or was interrupted.
+    ScenarioError, ParameterError
+        If the configuration is refused.
+
+    """
+    import rclpy
+    from rclpy.context import Context
+
+    from alqg_ros.core.timebase import step_count
+    from alqg_ros.ros.graph_monitor import GraphMonitor
+    from alqg_ros.ros.node_common import make_executor
+    from alqg_ros.ros.parameters import write_params_file
+    from alqg_ros.ros.qos import topic
+
+    generated, effective = effective_parameters(scenario, args.mode, args.params_file)
+    dt = float(effective['plant']['dt'])
+    n_steps = step_count(float(effective['plant']['duration']), dt)
+    if n_steps < 1:
+        raise ParameterError(f'the run must have at least one step; got duration '
+                             f'{effective["plant"]["duration"]} s with dt {dt} s')
+    record_dir = Path(args.record).resolve() if args.record else None
+    recording = record_dir is not None
+    generated['plant']['expected_subscribers'] = 2 + int(recording)
+    generated['plant']['expected_truth_subscribers'] = 1 + int(recording)
+    generated['plant']['exit_when_done'] = True
+    out_dir.mkdir(parents=True, exist_ok=True)
+    params_path = write_params_file(generated, str(out_dir / 'ros_params.yaml'))
+    params_files = [params_path] + ([args.params_file] if args.params_file else [])
+    bag_name = scenario.name
+    timeout = args.timeout if args.timeout else 60.0 + 0.02 * n_steps
+    if args.mode == 'realtime':
+        timeout += n_steps * dt
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id,
+               signal_handler_options=rclpy.SignalHandlerOptions.NO)
+    executor = make_executor(context, args.executor)
+    nodes: List[Any] = []
+    children: List[Child] = []
+    info: Dict[str, Any] = {'scenario': scenario.name, 'mode': args.mode,
+                            'domain_id': domain_id, 'n_steps': n_steps,
+                            'process_model': 'in-process' if args.in_process else 'multi-process',
+                            'params_files': [str(p) for p in params_files]}
+    try:
+        monitor = GraphMonitor(dt, context=context)
+        nodes.append(monitor)
+        executor.add_node(monitor)
+        deadline = time.monotonic() + timeout
+        plant = None
+        if args.in_process:
+            plant = _start_in_process(context, executor, nodes, params_files, recording,
+                                      record_dir, bag_name)
+        else:
+            env = child_environment(domain_id)
+            for name in ('reference', 'controller') + (('recorder',) if recording else ()):
+                extra: List[str] = []
+                files = params_files
+                if name == 'recorder':
+                    record_dir.mkdir(parents=True, exist_ok=True)
+                    extra = ['-p', f'output_dir:={record_dir}', '-p', f'bag_name:={bag_name}']
+                    files = []
+                children.append(Child(name, node_command(name, files, extra), env, stream))
+            needed = 1 + int(recording)
+            upstream = [f'/{topic(key)}' for key in _UPSTREAM_TOPICS]
+            _wait(executor, lambda: all(monitor.count_subscribers(t) >= needed
+                                        and monitor.count_publishers(t) >= 1
+                                        for t in upstream),
+                  deadline, children, stop_flag, 'waiting for the controller and reference')
+            children.append(Child('plant', node_command('plant', params_files), env, stream))
+        print(f'{scenario.name}: {args.mode} run of {n_steps} steps on ROS domain '
+              f'{domain_id} ({info["process_model"]})', file=stream, flush=True)
+        started = {'t': None}
+        report_every = max(1, n_steps // 10)
+        last_report = {'k': 0}
+
+        def progress() -> bool:
+            done = monitor.progress()
+            if done > 0 and started['t'] is None:
+                started['t'] = time.monotonic()
+            if done - last_report['k'] >= report_every:
+                last_report['k'] = done
+                print(f'{scenario.name}: {done}/{n_steps} steps', file=stream, flush=True)
+            if plant is not None and plant.failed:
+                raise RunFailed(f'node plant: {plant.failed}')
+            return monitor.is_complete(n_steps)
+
+        _wait(executor, progress, deadline, children, stop_flag, 'running',
+              ignore=('plant',) if not args.in_process else ())
+        elapsed = time.monotonic() - (started['t'] or time.monotonic())
+        info['wall_time_s'] = elapsed
+        info['steps_per_second'] = n_steps / elapsed if elapsed > 0 else float('nan')
+        if plant is not None:
+            info['plant_counters'] = dict(plant.counters)
+            info['command_latency_s'] = plant.latency_percentiles()
+        else:
+            plant_child = next(c for c in children if c.name == 'plant')
+            end = time.monotonic() + 30.0
+            while plant_child.poll() is None and time.monotonic() < end:
+                executor.spin_once(timeout_sec=0.02)
+            if plant_child.poll() not in (0, None):
+                raise RunFailed(f'node plant exited with code {plant_child.poll()}')
+        info['plant_status'] = _plant_status(monitor)
+        params = monitor.last_params
+        info['final_params'] = ({kv.key: kv.value for kv in params.status[0].values}
+                                if params is not None and params.status else {})
+        meta = {'scenario': scenario.name, 'description': scenario.description,
+                'source': scenario.source, 'adapter': effective['controller']['adapter.kind'],
+                'n_steps': n_steps, 'runner': f'ros-{args.mode}',
+                'riccati_fallbacks': _as_int(info['final_params'].get('riccati_fallbacks')),
+                'riccati_failures': _as_int(info['final_params'].get('riccati_failures'))}
+        record = monitor.build_record(n_steps, meta=meta)
+        if recording:
+            info['bag'] = str(record_dir / bag_name)
+        return record, info
+    finally:
+        failures = []
+        for child in reversed(children):
+            code = child.stop()
+            if code not in (0, None, -signal.SIGINT, 130) and child.name != 'plant':
+                failures.append(f'{child.name} exited with {code}')
+        for node in reversed(nodes):
+            closer = getattr(node, 'close', None)
+            if closer is not None and type(node).__name__ == 'RecorderNode':
+                try:
+                    closer()
+                except Exception as error:  # report, then go on tearing down
+                    print(f'recorder: {error}', file=stream)
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        if context.ok():
+            rclpy.shutdown(context=context)
+        if failures:
+            print('alqg run: ' + '; '.join(failures), file=stream)
+
+
+def _as_int(text: Optional[str]) -> Optional[int]:
+    """Parse a diagnostic counter."""
+    try:
+        return int(text) if text is not None else None
+    except ValueError:
+        return None
+
+
+def _plant_status(monitor: Any) -> Dict[str, str]:
+    """Return the key/values of the newest plant status seen on /diagnostics."""
+    for msg in reversed(monitor.diagnostics):
+        for status in msg.status:
+            if status.name.endswith(': plant'):
+                return {kv.key: kv.value for kv in status.values}
+    return {}
+
+
+def _start_in_process(context: Any, executor: Any, nodes: List[Any],
+                      params_files: Sequence[str], recording: bool,
+                      record_dir: Optional[Path], bag_name: str) -> Any:
+    """Build reference, controller, recorder and plant in this process; return the plant."""
+    from rclpy.parameter import Parameter
+
+    from alqg_ros.ros.controller_node import ControllerNode
+    from alqg_ros.ros.parameters import read_params_file
+    from alqg_ros.ros.plant_node import PlantNode
+    from alqg_ros.ros.reference_node import ReferenceNode
+
+    values: Dict[str, Dict[str, Any]] = {'plant': {}, 'controller': {}, 'reference': {}}
+    for path in params_files:
+        for node, node_values in read_params_file(path).items():
+            values[node].update(node_values)
+
+    def overrides(node: str) -> List[Any]:
+        return [Parameter(name, value=value) for name, value in values[node].items()]
+
+    for factory, name in ((ReferenceNode, 'reference'), (ControllerNode, 'controller')):
+        node = factory(context=context, parameter_overrides=overrides(name))
+        nodes.append(node)
+        executor.add_node(node)
+    if recording:
+        try:
+            from alqg_ros.ros.recorder_node import RecorderNode
+        except ImportError as error:
+            raise RunFailed(f'--record needs alqg_ros.ros.recorder_node: {error}', 2)
+        record_dir.mkdir(parents=True, exist_ok=True)
+        recorder = RecorderNode(output_dir=str(record_dir), bag_name=bag_name,
+                                message_info=False, context=context)
+        nodes.append(recorder)
+        executor.add_node(recorder)
+    plant = PlantNode(context=context, parameter_overrides=overrides('plant'))
+    nodes.append(plant)
+    executor.add_node(plant)
+    return plant
+
+
+# --------------------------------------------------------------------------------------------
+# The command
+# --------------------------------------------------------------------------------------------
+
+def run(args: argparse.Namespace) -> int:
+    """
+    Run ``alqg run``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed options (see :func:`add_arguments`).
+
+    Returns
+    -------
+    int
+        0 on success, 1 when a node died or a run timed out, 2 on a configuration error,
+        130 when interrupted.
+
+    """
+    from alqg_ros.experiments.scenario_file import resolve_scenarios
+    from alqg_ros.ros.domain import release_domain_id
+
+    os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    try:
+        scenarios = resolve_scenarios(args.scenario)
+        if args.duration is not None:
+            scenarios = [dataclasses.replace(s, duration=float(args.duration))
+                         for s in scenarios]
+        if args.params_file:
+            from alqg_ros.ros.parameters import check_params_file
+            check_params_file(args.params_file)
+        domain_id, how = choose_domain_id(args.domain_id)
+    except AlqgError as error:
+        print(f'alqg run: {error}', file=sys.stderr)
+        return 2
+    names = [s.name for s in scenarios]
+    if len(set(names)) != len(names):
+        print(f'alqg run: scenario names must be unique, got {names}', file=sys.stderr)
+        return 2
+    print(f'alqg run: ROS domain {domain_id} ({how}), discovery range '
+          f'{os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"]}', file=sys.stderr)
+
+    stop_flag: Dict[str, Any] = {}
+
+    def _on_signal(signum: int, frame: Any) -> None:
+        stop_flag['signal'] = signal.Signals(signum).name
+
+    previous = {sig: signal.signal(sig, _on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    out_root = Path(args.out)
+    records: Dict[str, Any] = {}
+    infos: Dict[str, Dict[str, Any]] = {}
+    try:
+        from alqg_ros.experiments import paths
+        for scenario in scenarios:
+            try:
+                record, info = run_scenario(scenario, args, domain_id,
+                                            paths.scenario_dir(out_root, scenario.name),
+                                            stop_flag)
+            except RunFailed as error:
+                print(f'alqg run: scenario {scenario.name!r}: {error}', file=sys.stderr)
+                return error.code
+            except AlqgError as error:
+                print(f'alqg run: scenario {scenario.name!r} refused: {error}', file=sys.stderr)
+                return 2
+            records[scenario.name] = record
+            infos[scenario.name] = info
+            print(f'{scenario.name}: done, {info["steps_per_second"]:.0f} steps/s',
+                  file=sys.stderr)
+        return _write_results(records, infos, args, out_root)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        if how == 'reserved':
+            release_domain_id(domain_id)
+
+
+def _write_results(records: Dict[str, Any], infos: Dict[str, Dict[str, Any]],
+                   args: argparse.Namespace, out_root: Path) -> int:
+    """Compute and print the metrics, write outputs, run info and (with --record) a report."""
+    from alqg_ros.core.metrics import compute_metrics
+    from alqg_ros.experiments import paths
+    from alqg_ros.experiments.outputs import write_json, write_outputs
+    from alqg_ros.experiments.tables import metrics_table
+
+    metrics = {name: compute_metrics(record) for name, record in records.items()}
+    summary = write_outputs(records, out_root, plots=not args.no_plots, metrics=metrics,
+                            title=f'ROS graph metrics (alqg run, {args.mode})')
+    for name, info in infos.items():
+        write_json(info, paths.scenario_dir(out_root, name) / 'ros_run.json')
+    print(metrics_table(summary.metrics, with_definitions=False), end='')
+    print(f'wrote {out_root}/ ({paths.METRICS_JSON})', file=sys.stderr)
+    if args.record:
+        bags = [info['bag'] for info in infos.values() if 'bag' in info]
+        try:
+            from alqg_ros.cli.report import write_report
+        except ImportError as error:
+            print(f'alqg run: bags recorded in {args.record}; no report ({error})',
+                  file=sys.stderr)
+            return 0
+        try:
+            write_report(bags, str(out_root / 'report'))
+        except AlqgError as error:
+            print(f'alqg run: report failed: {error}', file=sys.stderr)
+            return 1
+        print(f'wrote {out_root / "report"}/ from {len(bags)} bag(s)', file=sys.stderr)
+    return 0
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """
+    Run ``alqg run`` alone (``python -m alqg_ros.cli.run ...``).
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Arguments (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        Exit code.
+
+    """
+    parser = argparse.ArgumentParser(prog='alqg run', description=__doc__.split('\n\n')[0])
+    add_arguments(parser)
+    return run(parser.parse_args(argv))
+
+
+if __name__ == '__main__':
+    sys.exit(main())
