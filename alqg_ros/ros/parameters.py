@@ -220,7 +220,7 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               'wall-clock s without a command before the plant applies 0 V (watchdog, as '
               'diff_drive_controller cmd_vel_timeout); lockstep waits this long for a command',
               0.0, 3600.0, low_open=True, dynamic=True),
-    ParamSpec('max_voltage', 'double', 1000.0,
+    ParamSpec('max_voltage', 'double', 1e5,
               'commands larger than this in magnitude are rejected as absurd (V)', 0.0, 1e9,
               low_open=True, dynamic=True),
     ParamSpec('expected_subscribers', 'integer', 1,

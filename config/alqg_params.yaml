@@ -1,0 +1,171 @@
+# ROS parameters of the alqg_ros nodes (plant, controller, reference) with their defaults,
+# which are the paper's 'adapted' experiment (section 2.3). Use it as
+#   ros2 run alqg_ros controller --ros-args --params-file config/alqg_params.yaml
+# /** applies to every node; each node takes the keys it declares (listed in [...]).
+# `alqg run` writes one such file per scenario (out/run/<scenario>/ros_params.yaml).
+# Generated from alqg_ros/ros/parameters.py; docs/ros_graph.md explains every key.
+/**:
+  ros__parameters:
+    # [plant, controller, reference] control period in s (the paper: 0.001); a double in (0.0, 1.0]
+    dt: 0.001
+    # [plant] run length in s (N = round(duration / dt) steps); 0 runs until stopped; a double in
+    # [0.0, 10000000.0]
+    duration: 1.0
+    # [plant] lockstep: advance when the command of the step arrived (sim time); realtime: wall
+    # clock at 1/dt, the last command held; one of lockstep, realtime
+    mode: lockstep
+    # [plant] initial state [omega_r, omega_l, tau_r, tau_l] (rad/s, N m); a list of doubles of
+    # length 4 each in [-1000000.0, 1000000.0]
+    x0: [2.1, 1.5, 0.0, 0.0]
+    # [plant] standard deviation of the measurement noise of each state; a list of doubles of
+    # length 4 each in [0.0, 1000000.0]
+    sensor_noise_std: [0.0, 0.0, 0.0, 0.0]
+    # [plant] intensity of the process noise of each state, per sqrt(s); a list of doubles of
+    # length 4 each in [0.0, 1000000.0]
+    process_noise_std: [0.0, 0.0, 0.0, 0.0]
+    # [plant] seed of the noise streams; an integer in [0, 2147483647]
+    seed: 0
+    # [plant] wall-clock s without a command before the plant applies 0 V (watchdog, as
+    # diff_drive_controller cmd_vel_timeout); lockstep waits this long for a command; a double in
+    # (0.0, 3600.0]
+    command_timeout: 0.5
+    # [plant] commands larger than this in magnitude are rejected as absurd (V); a double in (0.0,
+    # 1000000000.0]
+    max_voltage: 100000.0
+    # [plant] joint_states subscribers (controller, monitor, recorder) to wait for before step 0;
+    # an integer in [0, 1000]
+    expected_subscribers: 1
+    # [plant] ground-truth and /clock subscribers (monitor, recorder) to wait for before step 0; an
+    # integer in [0, 1000]
+    expected_truth_subscribers: 0
+    # [plant] publish the plant status on /diagnostics every this many steps; an integer in [1,
+    # 1000000000]
+    diagnostics_period: 100
+    # [plant] wall-clock s to wait for the controller and the subscribers before step 0; a double
+    # in (0.0, 3600.0]
+    startup_timeout: 30.0
+    # [plant] whether the plant process exits after the last step (duration > 0); true or false
+    exit_when_done: true
+    # [controller] initial model [k_f, k_bw_r, k_bw_l] (the paper adapted: 0.1, 2 pi, 2 pi); a list
+    # of doubles of length 3 each in [0.0, 1000000.0]
+    theta0: [0.1, 6.283185307179586, 6.283185307179586]
+    # [controller] discretisation of eq. 1.19; one of zoh, euler
+    observer_discretisation: zoh
+    # [controller] x_hat_0 = y_0 or zero; one of measurement, zero
+    initial_estimate: measurement
+    # [controller] augment the LQR with the wheel-rate error integral (off: the paper); true or
+    # false
+    integral_action: false
+    # [controller] cost weights of the two integral states; a list of doubles of length 2 each in
+    # (0.0, 1000000000000000.0]
+    integral_weight: [125000.0, 125000.0]
+    # [controller] motor driver limit |u| <= voltage_limit in V; 0 means no limit (the paper); a
+    # double in [0.0, 1000000000.0]
+    voltage_limit: 0.0
+    # [controller] anti-windup of the integral under the limit; one of clamp, back_calculation,
+    # none
+    anti_windup: clamp
+    # [controller] back-calculation time constant in s; a double in (0.0, 1000.0]
+    anti_windup_time: 0.005
+    # [controller] publish alqg/params every this many steps (and at once when its level changes);
+    # param_estimates is published every step; an integer in [1, 1000000000]
+    params_period: 10
+    # [controller] measured wheel rates larger than this (rad/s) are rejected as absurd; a double
+    # in (0.0, 1000000000000.0]
+    max_rate: 10000.0
+    # [controller] measured torques larger than this (N m) are rejected as absurd; a double in
+    # (0.0, 1000000000000.0]
+    max_torque: 10000.0
+    # [reference] square_wave (the paper) or cmd_vel (wheel rates from a body velocity); one of
+    # square_wave, cmd_vel
+    source: square_wave
+    # [reference] square-wave frequency in Hz (the paper: 4); a double in (0.0, 1000000.0]
+    frequency: 4.0
+    # [reference] high set-points [right, left] in rad/s; a list of doubles of length 2 each in
+    # [-1000000.0, 1000000.0]
+    high: [2.0, 2.0]
+    # [reference] low set-points [right, left] in rad/s; a list of doubles of length 2 each in
+    # [-1000000.0, 1000000.0]
+    low: [1.0, 1.0]
+    # [reference] whether the wave starts high at t = 0; true or false
+    start_high: true
+    # [reference] wall-clock s after which a silent cmd_vel falls back to zero set-points; a double
+    # in (0.0, 3600.0]
+    cmd_vel_timeout: 0.5
+    # [reference] largest accepted cmd_vel linear.x in m/s; a double in (0.0, 1000000.0]
+    max_linear: 10.0
+    # [reference] largest accepted cmd_vel angular.z in rad/s; a double in (0.0, 1000000.0]
+    max_angular: 50.0
+    truth:
+      # [plant] true parameters [k_f, k_bw_r, k_bw_l]; a list of doubles of length 3 each in [0.0,
+      # 1000000.0]
+      nominal: [0.0522, 62.83185307179586, 62.83185307179586]
+      # [plant] how the truth varies over time; one of constant, sine, step
+      variation: constant
+      # [plant] sine amplitude as a multiple of nominal; a double in [0.0, 1.0]
+      amplitude: 1.0
+      # [plant] sine frequency in Hz; a double in (0.0, 1000000.0]
+      frequency: 2.0
+      # [plant] sine phase in rad; a double in [-1000000.0, 1000000.0]
+      phase: 0.0
+      # [plant] multipliers of nominal after the step; a list of doubles of length 3 each in [0.0,
+      # 1000000.0]
+      factors: [1.0, 1.0, 1.0]
+      # [plant] time of the step in s; a double in [0.0, 10000000.0]
+      step_time: 0.5
+    integrator:
+      # [plant] integration of one period; one of auto, exact, rk45
+      method: auto
+      # [plant] relative tolerance of rk45; a double in (0.0, 0.001]
+      rtol: 1.0e-10
+      # [plant] absolute tolerance of rk45; a double in (0.0, 1.0]
+      atol: 1.0e-12
+      # [plant] guard on rk45 substeps; an integer in [1, 1000000000]
+      max_substeps: 10000
+    robot:
+      # [plant, controller, reference] body mass m_b in kg (section 1.2); a double in (0.0,
+      # 10000.0]
+      m_b: 2.5
+      # [plant, controller, reference] wheel mass m_w in kg; a double in (0.0, 1000.0]
+      m_w: 0.05
+      # [plant, controller, reference] wheel base d in m; a double in (0.0, 100.0]
+      d: 0.25
+      # [plant, controller, reference] wheel radius r in m; a double in (0.0, 10.0]
+      r: 0.05
+      # [plant, controller, reference] motor voltage gain k_g (eq. 1.8); a double in (0.0, 10000.0]
+      k_g: 0.5
+      # [plant, controller, reference] sign in front of k_bw in eq. 1.8 (-1.0 follows eq. 1.9); a
+      # double in [-1.0, 1.0]
+      bandwidth_sign: -1.0
+    lqr:
+      # [controller] LQR state cost Q (eq. 1.17), 4x4 row-major; a list of doubles of length 16
+      # each in [-1000000000000.0, 1000000000000.0]
+      q: [50.0, 0.0, 0.0, 0.0, 0.0, 50.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]
+      # [controller] LQR input cost R (eq. 1.18), 2x2 row-major; a list of doubles of length 4 each
+      # in [-1000000000000.0, 1000000000000.0]
+      r: [0.0001, 0.0, 0.0, 0.001]
+    kalman:
+      # [controller] sensor noise covariance W (eq. 1.22), 4x4 row-major; a list of doubles of
+      # length 16 each in [-1000000000000.0, 1000000000000.0]
+      w: [0.0002, 0.0, 0.0, 0.0, 0.0, 0.0002, 0.0, 0.0, 0.0, 0.0, 0.0001, 0.0, 0.0, 0.0, 0.0, 0.0001]
+      # [controller] process noise F V F^T (eq. 1.21), 4x4 row-major; a list of doubles of length
+      # 16 each in [-1000000000000.0, 1000000000000.0]
+      process_noise: [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0]
+    adapter:
+      # [controller] parameter adapter: paper (eq. 1.23), none, or another kind the core registers
+      # (rls, oracle...); checked by the core; a string
+      kind: paper
+      # [controller] proportional error coefficients gamma_p of eq. 1.23 (k_f, k_bw_r, k_bw_l); a
+      # list of doubles of length 3 each in [0.0, 1000000.0]
+      gamma: [0.01, 0.01, 0.01]
+      # [controller] lower bounds of the estimates (> 0); a list of doubles of length 3 each in
+      # (0.0, 1000000000.0]
+      lower: [0.0001, 0.1, 0.1]
+      # [controller] upper bounds of the estimates (> lower); a list of doubles of length 3 each in
+      # (0.0, 1000000000.0]
+      upper: [5.0, 2000.0, 2000.0]
+      # [controller] how the shared k_f combines the two wheel-rate errors; one of mean, sum,
+      # right, left
+      friction_error: mean
+      # [controller] options of other adapter kinds (for example rls) as a JSON object; a string
+      options_json: '{}'
