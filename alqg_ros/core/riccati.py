@@ -214,18 +214,18 @@ def relative_residual(a: np.ndarray, g: np.ndarray, q: np.ndarray, x: np.ndarray
     return _residual_terms(a, g, q, x)[0]
 
 
-def _residual_terms(a: np.ndarray, g: np.ndarray, q: np.ndarray, x: np.ndarray
-                    ) -> Tuple[float, np.ndarray, np.ndarray]:
+def _residual_terms(a: np.ndarray, g: np.ndarray, q: np.ndarray, x: np.ndarray,
+                    q_norm: Optional[float] = None) -> Tuple[float, np.ndarray, np.ndarray]:
     """Return ``(relative residual, residual matrix, X G X)`` (flat dot products: fast)."""
     ax = a.T @ x
     xgx = x @ (g @ x)
     res = ax + ax.T - xgx + q
     f_ax = ax.ravel()
     f_xgx = xgx.ravel()
-    f_q = q.ravel()
     f_res = res.ravel()
-    den = (2.0 * math.sqrt(float(f_ax @ f_ax)) + math.sqrt(float(f_xgx @ f_xgx))
-           + math.sqrt(float(f_q @ f_q)))
+    if q_norm is None:
+        q_norm = math.sqrt(float(q.ravel() @ q.ravel()))
+    den = 2.0 * math.sqrt(float(f_ax @ f_ax)) + math.sqrt(float(f_xgx @ f_xgx)) + q_norm
     rel = math.sqrt(float(f_res @ f_res)) / den if den > 0.0 else 0.0
     return rel, res, xgx
 
@@ -249,7 +249,8 @@ def is_hurwitz(m: np.ndarray) -> bool:
 
 
 def _verify(a: np.ndarray, g: np.ndarray, q: np.ndarray, x: np.ndarray,
-            symmetric: bool = False) -> Tuple[Optional[np.ndarray], float, str]:
+            iterate: bool = False, q_norm: Optional[float] = None
+            ) -> Tuple[Optional[np.ndarray], float, str]:
     """
     Verify a candidate; return ``(symmetric x or None, relative residual, reason)``.
 
@@ -258,19 +259,22 @@ def _verify(a: np.ndarray, g: np.ndarray, q: np.ndarray, x: np.ndarray,
     certified cheaply by Lyapunov's theorem: ``acl^T X + X acl = -S`` with
     ``S = Q + X G X - res``; if ``X > 0`` and ``S > 0`` (two Cholesky factorisations) then
     ``acl`` is Hurwitz. With Q positive definite (the paper's LQR and Kalman equations) this
-    always applies; otherwise the eigenvalues of ``acl`` decide. ``symmetric=True`` skips the
-    symmetry check for iterates that are symmetric by construction (:func:`solve_lyapunov`).
+    always applies; otherwise the eigenvalues of ``acl`` decide. ``iterate=True`` skips the
+    finiteness and symmetry checks for Newton-Kleinman iterates, which are finite (checked by
+    :func:`newton_kleinman`) and symmetric by construction (:func:`solve_lyapunov`).
     """
-    if not math.isfinite(float(x.ravel() @ x.ravel())):
-        return None, float('inf'), 'non-finite solution'
-    asym = None if symmetric else x - x.T
-    if asym is not None and asym.any():
-        scale = max(float(np.max(np.abs(x))), np.finfo(float).tiny)
-        worst = float(np.max(np.abs(asym)))
-        if worst > 1e-8 * scale:
-            return None, float('inf'), f'non-symmetric solution (max |X - X^T| = {worst:.3g})'
-        x = 0.5 * (x + x.T)
-    rel, res, xgx = _residual_terms(a, g, q, x)
+    if not iterate:
+        if not math.isfinite(float(x.ravel() @ x.ravel())):
+            return None, float('inf'), 'non-finite solution'
+        asym = x - x.T
+        if asym.any():
+            scale = max(float(np.max(np.abs(x))), np.finfo(float).tiny)
+            worst = float(np.max(np.abs(asym)))
+            if worst > 1e-8 * scale:
+                return (None, float('inf'),
+                        f'non-symmetric solution (max |X - X^T| = {worst:.3g})')
+            x = 0.5 * (x + x.T)
+    rel, res, xgx = _residual_terms(a, g, q, x, q_norm)
     if not rel <= RESIDUAL_TOLERANCE:
         return None, rel, f'relative residual {rel:.3g} > {RESIDUAL_TOLERANCE:.0e}'
     if _POTRF(x)[1] == 0 and _POTRF(q + xgx - res)[1] == 0:
@@ -719,6 +723,7 @@ class WarmCareSolver:
         self._r_inv_factor = np.linalg.cholesky(np.linalg.inv(self._r))
         self._n = self._q.shape[0]
         self._m = self._r.shape[0]
+        self._q_norm = float(np.linalg.norm(self._q))
         self._history = np.zeros((3, self._n * self._n))
         self.reset()
 
@@ -794,7 +799,7 @@ class WarmCareSolver:
             iterations += its
             if x is None:
                 continue
-            x, res, why = _verify(a, g, self._q, x, symmetric=True)
+            x, res, why = _verify(a, g, self._q, x, iterate=True, q_norm=self._q_norm)
             if x is None:
                 continue
             if orders > 1:
