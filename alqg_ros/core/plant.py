@@ -354,7 +354,7 @@ class Plant:
 
     @property
     def config(self) -> PlantConfig:
-        """The plant definition."""
+        """Return the plant definition."""
         return self._config
 
     @property
@@ -369,7 +369,7 @@ class Plant:
 
     @property
     def true_state(self) -> np.ndarray:
-        """The true state ``x(t_k)`` (a copy)."""
+        """Return the true state ``x(t_k)`` (a copy)."""
         return self._x.copy()
 
     def true_params(self) -> np.ndarray:

@@ -100,7 +100,7 @@ class Scenario:
 
     @property
     def n_steps(self) -> int:
-        """Number of control steps, ``round(duration / dt)``."""
+        """Return the number of control steps, ``round(duration / dt)``."""
         return step_count(self.duration, self.dt)
 
 
