@@ -105,3 +105,11 @@ def read_series_npz_from_run(tmp_path):
     out = tmp_path / 'seed'
     assert main(['sim', '--scenario', 'known', '--out', str(out), '--no-plots']) == 0
     return read_series_npz(out / 'known' / paths.SERIES_NPZ)
+
+
+def test_forced_progress_bar_runs_and_reports_on_stderr(tmp_path, capsys):
+    out = tmp_path / 'out'
+    assert main(['sim', '--scenario', 'known', '--out', str(out), '--no-plots',
+                 '--progress', 'always']) == 0
+    err = capsys.readouterr().err
+    assert 'known' in err and 'step' in err
