@@ -149,3 +149,11 @@ def test_run_offline_refuses_what_is_not_a_scenario():
     with pytest.raises(InputTypeError, match='Scenario'):
         run_offline({'name': 'known'})
     assert isinstance(load_scenario('known'), Scenario)
+
+
+def test_plant_integrator_follows_the_truth_schedule(paper_runs):
+    _, records, _ = paper_runs
+    for name in ('known', 'uncertain', 'adapted'):
+        assert records[name].meta['rk_substeps'] == 0          # exact expm steps
+    for name in ('time_varying', 'time_varying_adapted'):
+        assert records[name].meta['rk_substeps'] >= 1000       # at least one per step
