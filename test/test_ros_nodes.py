@@ -75,7 +75,7 @@ def _controller_ready(probe):
 
 
 def _measurements(n):
-    """A plausible measurement sequence: the truth driven by a fixed voltage pattern."""
+    """Return a plausible measurement sequence: the truth under a fixed voltage pattern."""
     plant = Plant(PlantConfig())
     ys = []
     for k in range(n):

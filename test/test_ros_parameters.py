@@ -20,7 +20,7 @@ def _matrix_fields_equal(a, b, names):
         assert np.array_equal(np.asarray(getattr(a, name)), np.asarray(getattr(b, name))), name
 
 
-@pytest.mark.parametrize('name', [n for n in scenario_names()])
+@pytest.mark.parametrize('name', scenario_names())
 def test_scenario_round_trips_through_parameters(name):
     scenario = load_scenario(name)
     values = p.scenario_parameters(scenario)
@@ -107,8 +107,8 @@ def test_bad_params_files_are_refused_with_file_key_and_range(tmp_path, document
 
 
 def test_star_key_applies_to_the_nodes_that_declare_it(tmp_path):
-    path = _write(tmp_path, {'/**': {'ros__parameters': {'dt': 0.002, 'frequency': 2.0,
-                                                          'use_sim_time': True}}})
+    body = {'dt': 0.002, 'frequency': 2.0, 'use_sim_time': True}
+    path = _write(tmp_path, {'/**': {'ros__parameters': body}})
     values = p.read_params_file(path)
     assert values['plant'] == {'dt': 0.002}
     assert values['reference'] == {'dt': 0.002, 'frequency': 2.0}
