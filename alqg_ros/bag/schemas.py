@@ -339,7 +339,93 @@ class MessageDefinitions:
         return self._fields[key]
 
 
-_UINT32 = {True: struct.Struct('<I'), False: struct.Struct('>I')}
+_UINT32 = {True: struct.Struct('<I').unpack_from, False: struct.Struct('>I').unpack_from}
+
+# Operations of a compiled CDR layout (see _compile): what one field costs in bytes.
+_FIXED, _PRIM_SEQ, _STRINGS, _STRING_SEQ, _MSG_FIXED, _MSG_SEQ = range(6)
+
+
+def _compile(type_name: str, definitions: MessageDefinitions, depth: int = 0) -> tuple:
+    """Flatten a type's fields into operations; nested scalar messages are inlined."""
+    if depth > 50:
+        raise BagFormatError(f'definition of {type_name} nests too deeply')
+    ops = []
+    for field in definitions.fields(type_name):
+        base = field.base
+        width = PRIMITIVE_SIZES.get(base)
+        if base == 'wstring':
+            raise BagFormatError(f'{type_name}.{field.name}: wstring is not supported')
+        if width is not None:
+            if field.array == 'sequence':
+                ops.append((_PRIM_SEQ, width, field.name))
+            elif field.array != 'fixed' or field.length:
+                ops.append((_FIXED, width, field.length if field.array else 1, field.name))
+        elif base == 'string':
+            if field.array == 'sequence':
+                ops.append((_STRING_SEQ, field.name))
+            else:
+                ops.append((_STRINGS, field.length if field.array else 1, field.name))
+        else:
+            sub = _compile(base, definitions, depth + 1)
+            if field.array is None:
+                ops.extend(sub)
+            elif field.array == 'fixed':
+                ops.append((_MSG_FIXED, sub, field.length, field.name))
+            else:
+                ops.append((_MSG_SEQ, sub, field.name))
+    return tuple(ops)
+
+
+def _walk(ops: tuple, view, pos: int, size: int, unpack, type_name: str) -> int:
+    """Return where the content described by ``ops`` ends (``> size``: data too short)."""
+    for op in ops:
+        kind = op[0]
+        if kind == _FIXED:
+            width = op[1]
+            pos = ((pos + width - 1) & -width) + width * op[2]
+        elif kind == _PRIM_SEQ:
+            pos = (pos + 3) & -4
+            if pos + 4 > size:
+                return size + 1
+            count = unpack(view, pos)[0]
+            pos += 4
+            if count:
+                width = op[1]
+                pos = ((pos + width - 1) & -width) + width * count
+        elif kind == _STRINGS:
+            for _ in range(op[1]):
+                pos = (pos + 3) & -4
+                if pos + 4 > size:
+                    return size + 1
+                pos += 4 + unpack(view, pos)[0]
+        elif kind == _STRING_SEQ:
+            pos = (pos + 3) & -4
+            if pos + 4 > size:
+                return size + 1
+            count = unpack(view, pos)[0]
+            pos += 4
+            for _ in range(count):
+                pos = (pos + 3) & -4
+                if pos + 4 > size:
+                    return size + 1
+                pos += 4 + unpack(view, pos)[0]
+        elif kind == _MSG_FIXED:
+            for _ in range(op[2]):
+                pos = _walk(op[1], view, pos, size, unpack, type_name)
+        else:
+            pos = (pos + 3) & -4
+            if pos + 4 > size:
+                return size + 1
+            count = unpack(view, pos)[0]
+            pos += 4
+            for _ in range(count):
+                pos = _walk(op[1], view, pos, size, unpack, type_name)
+        if pos > size:
+            return pos
+    return pos
+
+
+_PLANS: Dict[Tuple[int, str], tuple] = {}
 
 
 def cdr_content_length(data: bytes, type_name: str, definitions: MessageDefinitions) -> int:
@@ -350,7 +436,7 @@ def cdr_content_length(data: bytes, type_name: str, definitions: MessageDefiniti
     ``serialize_message`` appends up to 7 bytes); readers such as ``rosbags`` refuse more than
     3. The content ends where the last field ends, counted from the 4-byte encapsulation header
     with XCDR1 alignment (each primitive aligned to its size, measured from the end of the
-    header).
+    header). The field layout of each type is compiled once into a flat list of operations.
 
     Parameters
     ----------
@@ -377,48 +463,20 @@ def cdr_content_length(data: bytes, type_name: str, definitions: MessageDefiniti
     kind = data[1]
     if data[0] != 0 or kind not in (0, 1):
         raise BagFormatError(
-            f'CDR data of {type_name} has encapsulation {data[:2].hex()}; expected 0000 or 0001')
-    little = kind == 1
-    uint32 = _UINT32[little]
+            f'CDR data of {type_name} has encapsulation {bytes(data[:2]).hex()}; '
+            'expected 0000 or 0001')
+    key = (id(definitions), type_name)
+    plan = _PLANS.get(key)
+    if plan is None:
+        plan = _PLANS[key] = _compile(type_name, definitions)
     view = memoryview(data)[4:]
     size = len(view)
-
-    def read_count(pos: int) -> Tuple[int, int]:
-        pos = (pos + 3) & ~3
-        if pos + 4 > size:
-            raise BagFormatError(f'CDR data of {type_name} ends inside a length field')
-        return uint32.unpack_from(view, pos)[0], pos + 4
-
-    def walk(name: str, pos: int) -> int:
-        for field in definitions.fields(name):
-            if field.array == 'fixed':
-                count = field.length
-            elif field.array == 'sequence':
-                count, pos = read_count(pos)
-            else:
-                count = 1
-            base = field.base
-            width = PRIMITIVE_SIZES.get(base)
-            if width is not None:
-                if count:
-                    pos = (pos + width - 1) & ~(width - 1)
-                    pos += width * count
-            elif base == 'string':
-                for _ in range(count):
-                    length, pos = read_count(pos)
-                    pos += length
-            elif base == 'wstring':
-                raise BagFormatError(f'{name}.{field.name}: wstring is not supported')
-            else:
-                for _ in range(count):
-                    pos = walk(base, pos)
-            if pos > size:
-                raise BagFormatError(
-                    f'CDR data of {type_name} ({len(data)} bytes) ends inside field '
-                    f'{name}.{field.name}')
-        return pos
-
-    return 4 + walk(type_name, 0)
+    end = _walk(plan, view, 0, size, _UINT32[kind == 1], type_name)
+    if end > size:
+        raise BagFormatError(
+            f'CDR data of {type_name} ({len(data)} bytes) is shorter than its content '
+            f'({end + 4} bytes)')
+    return 4 + end
 
 
 def trim_cdr_padding(data: bytes, type_name: str, definitions: MessageDefinitions) -> bytes:
