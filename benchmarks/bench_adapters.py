@@ -10,7 +10,9 @@ timed with ``time.perf_counter``:
 - ``adapter``: the adapter's ``update`` alone;
 - ``step``: one ``AdaptiveLqgController.step`` (adapter, ``A(theta)``, warm LQR and Kalman
   Riccati solves when theta changed, discretised observer, feedforward, command);
-- with ``--integral``, the same with integral action on (6x6 augmented LQR).
+- with ``--integral``, the same with integral action on (6x6 augmented LQR);
+- first, each adapter's ``update`` alone on one fixed input, best of 5 repeats (the least
+  disturbed figure on a shared machine).
 
 Printed: mean / p50 / p99 microseconds per step; the 1 ms control period is the budget. The
 machine is shared and noisy: compare figures of one run, not across runs.
@@ -22,11 +24,13 @@ import os
 import pathlib
 import sys
 import time
+import timeit
 
 os.environ['OPENBLAS_NUM_THREADS'] = '1'
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
 from alqg_ros.cli.compare import with_adapter  # noqa: E402 (after OPENBLAS_NUM_THREADS)
+from alqg_ros.core.adapters import AdapterConfig, AdapterInput, make_adapter  # noqa: E402
 from alqg_ros.core.controller import AdaptiveLqgController  # noqa: E402
 from alqg_ros.core.plant import Plant  # noqa: E402
 from alqg_ros.experiments.scenario_file import load_scenario  # noqa: E402
@@ -63,6 +67,17 @@ def _time_run(scenario, steps):
     return np.array(adapter_times[1:]), np.array(step_times[1:]), step_times[0]
 
 
+def _isolated(kind, repeats=5, number=5000):
+    """Return the best-of-``repeats`` mean time (s) of one ``update`` on a fixed input."""
+    data = AdapterInput(k=5, dt=1e-3, theta=np.array([0.06, 60.0, 60.0]), x_hat=np.zeros(4),
+                        y=np.array([2.0, 1.9, 0.11, 0.1]), u_prev=np.array([13.0, 12.0]),
+                        y_prev=np.array([1.99, 1.89, 0.1, 0.1]),
+                        theta_true=np.array([0.0522, 62.8, 62.8]))
+    adapter = make_adapter(AdapterConfig(kind=kind))
+    times = timeit.repeat(lambda: adapter.update(data), number=number, repeat=repeats)
+    return min(times) / number
+
+
 def _figures(times):
     micro = 1e6 * times
     return f'{micro.mean():8.1f} {np.percentile(micro, 50):8.1f} {np.percentile(micro, 99):8.1f}'
@@ -76,6 +91,8 @@ def main(argv=None):
     parser.add_argument('--experiments', default='adapted,time_varying')
     parser.add_argument('--integral', action='store_true', help='also with integral action')
     args = parser.parse_args(argv)
+    print('isolated update, best of 5 x 5000 calls: ' + ', '.join(
+        f'{kind} {1e6 * _isolated(kind):.1f} us' for kind in args.adapters.split(',')))
     print(f'{"experiment":14s} {"adapter":8s} {"integral":8s} | adapter us: mean      p50'
           f'      p99 | step us: mean      p50      p99 | first step ms')
     for name in args.experiments.split(','):

@@ -44,6 +44,12 @@ DEFAULT_ADAPTERS = ('none', 'paper', 'rls', 'oracle')
 #: Relative accuracy of the "estimates within x % of the truth" time.
 CONVERGENCE_BAND = 0.05
 
+#: Smallest oracle steady-state error used as the denominator of ``ss_vs_oracle``, rad/s.
+#: With a constant truth the oracle's feedforward is exact and its steady-state error is
+#: ~1e-6 rad/s, so a plain ratio would turn differences far below any encoder's resolution
+#: into factors of hundreds; 1e-4 rad/s is 1e-4 of the square wave's 1 rad/s step.
+SS_RATIO_FLOOR = 1e-4
+
 #: Metrics added to those of compute_metrics, with their definitions.
 EXTRA_METRICS = {
     **{f'rms_parameter_error_{name}': f'RMS of ({name}_hat - {name}_true) over the run, '
@@ -175,7 +181,8 @@ def compare(scenarios: Sequence[Scenario], adapters: Sequence[str] = DEFAULT_ADA
     dict
         ``result[experiment][adapter]`` holds ``metrics`` (dict), ``config`` (the resolved
         scenario as a dict) and, if kept, ``record``. When ``'oracle'`` is among the adapters,
-        ``rms_vs_oracle`` and ``ss_vs_oracle`` are added to every run's metrics.
+        ``rms_vs_oracle`` and ``ss_vs_oracle`` (denominator at least
+        :data:`SS_RATIO_FLOOR`) are added to every run's metrics.
 
     """
     result: Dict[str, Dict[str, Dict[str, object]]] = {}
@@ -199,8 +206,9 @@ def compare(scenarios: Sequence[Scenario], adapters: Sequence[str] = DEFAULT_ADA
                 metrics = entry['metrics']
                 metrics['rms_vs_oracle'] = _ratio(metrics['rms_tracking_error'],
                                                   oracle['rms_tracking_error'])
-                metrics['ss_vs_oracle'] = _ratio(metrics['steady_state_error'],
-                                                 oracle['steady_state_error'])
+                metrics['ss_vs_oracle'] = _ratio(
+                    metrics['steady_state_error'],
+                    max(oracle['steady_state_error'], SS_RATIO_FLOOR))
         result[scenario.name] = runs
     return result
 
@@ -280,7 +288,7 @@ def comparison_markdown(result: Mapping[str, Mapping[str, Mapping[str, object]]]
     lines.append('')
     lines.append('Columns: RMS err and SS err are `rms_tracking_error` and `steady_state_error` '
                  'of docs/metrics.md (true wheel rates); "/ oracle" divides by the oracle run '
-                 'of the same experiment; "RMS x err / nom" is the RMS of the estimate minus '
+                 'of the same experiment (SS: by max(oracle, 1e-4 rad/s)); "RMS x err / nom" is the RMS of the estimate minus '
                  'the truth over the run divided by the nominal value; "t within 5 %" is the '
                  'first time from which all three estimates stay within 5 % of the truth '
                  '(n/a: never); "saturated" is the fraction of steps at the voltage limit.')

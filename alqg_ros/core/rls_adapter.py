@@ -52,6 +52,10 @@ from alqg_ros.core.validation import as_array
 import numpy as np
 
 
+#: One regression ``(z, phi)`` as tuples of floats (a row per equation it stacks).
+_Row = Tuple[Tuple[float, ...], Tuple[float, ...]]
+
+
 def _positive_triple(value: object, name: str, size: int) -> Tuple[float, ...]:
     """Return ``value`` as a tuple of ``size`` finite floats > 0 (ParameterError otherwise)."""
     if isinstance(value, (int, float)) and not isinstance(value, bool):
@@ -180,10 +184,15 @@ class RlsAdapter:
         if constants.bandwidth_sign != -1.0:
             raise ParameterError('the rls regressors assume eq. 1.9 (bandwidth_sign = -1), '
                                  f'got {constants.bandwidth_sign!r}')
-        self._inertia = constants.inertia_matrix
+        self._d1 = float(constants.d1)
+        self._d2 = float(constants.d2)
         self._k_g = float(constants.k_g)
-        self._max_info_floor = 1.0 / np.square(np.asarray(self.options.max_std))
-        self._info = 1.0 / np.square(np.asarray(self.options.initial_std))
+        opts = self.options
+        self._info_floor = tuple(1.0 / m ** 2 for m in opts.max_std)
+        self._noise_var = (opts.noise_std[0] ** 2, opts.noise_std[1] ** 2,
+                           opts.noise_std[1] ** 2)
+        self._dead_sq = (opts.dead_zone[0] ** 2, opts.dead_zone[1] ** 2, opts.dead_zone[1] ** 2)
+        self._info = 1.0 / np.square(np.asarray(opts.initial_std))
         self.updates = np.zeros(N_PARAMS, dtype=int)
         self.dead_zone_skips = np.zeros(N_PARAMS, dtype=int)
         self.nonfinite_skips = 0
@@ -200,6 +209,20 @@ class RlsAdapter:
         self.dead_zone_skips[:] = 0
         self.nonfinite_skips = 0
 
+    def _rows(self, data: AdapterInput) -> Tuple[_Row, _Row, _Row]:
+        """Return ``(z, phi)`` of the three regressions as tuples of Python floats."""
+        dt = data.dt
+        w0r, w0l, t0r, t0l = data.y_prev.tolist()
+        w1r, w1l, t1r, t1l = data.y.tolist()
+        ur, ul = data.u_prev.tolist()
+        d1, d2 = self._d1, self._d2
+        dwr, dwl = (w1r - w0r) / dt, (w1l - w0l) / dt
+        tmr, tml = 0.5 * (t0r + t1r), 0.5 * (t0l + t1l)
+        return (((d1 * dwr + d2 * dwl - tmr, d2 * dwr + d1 * dwl - tml),
+                 (-0.5 * (w0r + w1r), -0.5 * (w0l + w1l))),
+                (((t1r - t0r) / dt - self._k_g * ur,), (-tmr,)),
+                (((t1l - t0l) / dt - self._k_g * ul,), (-tml,)))
+
     def regressors(self, data: AdapterInput) -> Tuple[Tuple[np.ndarray, np.ndarray], ...]:
         """
         Return ``(z, phi)`` of the three regressions over ``[t_k-1, t_k]``.
@@ -215,15 +238,7 @@ class RlsAdapter:
             For ``k_f``: 2-vectors (one row per wheel); for ``k_bw_r``, ``k_bw_l``: 1-vectors.
 
         """
-        dt = data.dt
-        y0, y1 = data.y_prev, data.y
-        omega_mid = 0.5 * (y0[:2] + y1[:2])
-        tau_mid = 0.5 * (y0[2:] + y1[2:])
-        z_wheel = self._inertia @ (y1[:2] - y0[:2]) / dt - tau_mid
-        z_motor = (y1[2:] - y0[2:]) / dt - self._k_g * data.u_prev
-        return ((z_wheel, -omega_mid),
-                (z_motor[:1], -tau_mid[:1]),
-                (z_motor[1:], -tau_mid[1:]))
+        return tuple((np.array(z), np.array(phi)) for z, phi in self._rows(data))
 
     def update(self, data: AdapterInput) -> AdapterOutput:
         """
@@ -241,28 +256,31 @@ class RlsAdapter:
             The new estimates and bound flags.
 
         """
-        theta = np.array(data.theta, dtype=np.float64)
         if data.y_prev is None:
             flags = np.zeros(N_PARAMS, dtype=bool)
-            return AdapterOutput(theta=theta, at_lower=flags, at_upper=flags.copy())
-        opts = self.options
-        noise_var = (opts.noise_std[0] ** 2, opts.noise_std[1] ** 2, opts.noise_std[1] ** 2)
-        dead = (opts.dead_zone[0], opts.dead_zone[1], opts.dead_zone[1])
-        for p, (z, phi) in enumerate(self.regressors(data)):
-            if not np.all(np.isfinite(z)) or not np.all(np.isfinite(phi)):
+            return AdapterOutput(theta=np.array(data.theta, dtype=np.float64), at_lower=flags,
+                                 at_upper=flags.copy())
+        theta = [float(v) for v in data.theta]
+        forgetting = self.options.forgetting
+        info_all = self._info
+        for p, (z, phi) in enumerate(self._rows(data)):
+            phi_phi = sum(f * f for f in phi)
+            if not (math.isfinite(phi_phi) and all(math.isfinite(v) for v in z)):
                 self.nonfinite_skips += 1
                 continue
-            if np.linalg.norm(phi) < dead[p]:
+            if phi_phi < self._dead_sq[p]:
                 self.dead_zone_skips[p] += 1
                 continue
-            info = opts.forgetting * self._info[p] + float(phi @ phi) / noise_var[p]
-            info = max(info, self._max_info_floor[p])
-            new = theta[p] + float(phi @ (z - phi * theta[p])) / (noise_var[p] * info)
+            info = forgetting * info_all[p] + phi_phi / self._noise_var[p]
+            info = max(info, self._info_floor[p])
+            residual = sum(f * (zi - f * theta[p]) for f, zi in zip(phi, z))
+            new = theta[p] + residual / (self._noise_var[p] * info)
             if not (math.isfinite(new) and math.isfinite(info)):
                 self.nonfinite_skips += 1
                 continue
-            self._info[p] = info
+            info_all[p] = info
             theta[p] = new
             self.updates[p] += 1
+        theta = np.array(theta)
         projected, at_lower, at_upper = self._config.bounds.project(theta)
         return AdapterOutput(theta=projected, at_lower=at_lower, at_upper=at_upper)
