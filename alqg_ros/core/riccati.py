@@ -408,7 +408,8 @@ def newton_kleinman(a: np.ndarray, g: np.ndarray, q: np.ndarray, x0: np.ndarray,
     estimated as ``c = s_k / s_k-1^2`` and the iteration stops when ``c s_k^2 <= tolerance``
     (the predicted error left after the last step) or when a step is below
     ``NEWTON_STEP_FLOOR`` (rounding level). This saves the extra Lyapunov solve that a plain
-    ``s_k <= tolerance`` test costs. Only decreasing steps are accepted as converged.
+    ``s_k <= tolerance`` test costs. Only decreasing steps are accepted as converged, and ``c``
+    is only estimated from steps that shrank at least tenfold (the quadratic phase).
 
     """
     x = x0
@@ -439,7 +440,9 @@ def newton_kleinman(a: np.ndarray, g: np.ndarray, q: np.ndarray, x0: np.ndarray,
             if step >= prev_step:
                 prev_step = step
                 continue
-            if step > _CONTRACTION_MIN_STEP:
+            if _CONTRACTION_MIN_STEP < step <= 0.1 * prev_step:
+                # Estimate c only where convergence is visibly quadratic: a step from the
+                # linear phase far from X would inflate it for the rest of the run.
                 c = step / (prev_step * prev_step)
                 estimate = c if estimate is None else max(estimate, c)
         if estimate is not None and estimate * step * step <= tolerance:
@@ -804,7 +807,8 @@ class WarmCareSolver:
                 continue
             if orders > 1:
                 errors = candidates - x.ravel()
-                self._order = int(np.argmin((errors * errors).sum(axis=1)))
+                squared = (errors * errors).sum(axis=1).tolist()
+                self._order = squared.index(min(squared))
             self._store(x)
             return CareSolution(x, 'newton-warm', iterations, res, False)
         sol = solve_care(a, b, self._q, self._r)
