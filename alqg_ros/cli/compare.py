@@ -288,8 +288,9 @@ def comparison_markdown(result: Mapping[str, Mapping[str, Mapping[str, object]]]
     lines.append('')
     lines.append('Columns: RMS err and SS err are `rms_tracking_error` and `steady_state_error` '
                  'of docs/metrics.md (true wheel rates); "/ oracle" divides by the oracle run '
-                 'of the same experiment (SS: by max(oracle, 1e-4 rad/s)); "RMS x err / nom" is the RMS of the estimate minus '
-                 'the truth over the run divided by the nominal value; "t within 5 %" is the '
+                 'of the same experiment (SS: by max(oracle, 1e-4 rad/s)); "RMS x err / nom" '
+                 'is the RMS of the estimate minus the truth over the run divided by the '
+                 'nominal value; "t within 5 %" is the '
                  'first time from which all three estimates stay within 5 % of the truth '
                  '(n/a: never); "saturated" is the fraction of steps at the voltage limit.')
     return '\n'.join(lines) + '\n'
