@@ -12,7 +12,9 @@ options). Along a realistic sequence of models (the paper's adapted start
   ``G = P C^T W^-1``;
 - cold: two ``scipy.linalg.solve_continuous_are`` calls (default balancing; on the
   ``ValueError`` it raises at some models, again with ``balanced=False``, counted), then the
-  same two gain formulas.
+  same two gain formulas;
+- for information, two cold verified ``solve_care`` calls (scipy plus verification and the
+  fallback chain): what the first step and every fallback cost.
 
 Warm and cold passes over the whole sequence alternate ``--repeats`` times in the same run,
 so both see the same machine load. Printed: mean / p50 / p99 microseconds per step, the
@@ -38,7 +40,7 @@ import scipy  # noqa: E402
 import scipy.linalg  # noqa: E402
 
 from alqg_ros.core.model import system_matrices  # noqa: E402
-from alqg_ros.core.riccati import WarmCareSolver  # noqa: E402
+from alqg_ros.core.riccati import solve_care, WarmCareSolver  # noqa: E402
 
 Q_LQR = np.diag([50.0, 50.0, 1.0, 1.0])      # eq. 1.17
 R_LQR = np.diag([1e-4, 1e-3])                # eq. 1.18
@@ -163,6 +165,38 @@ def cold_pass(models: list) -> tuple:
     return times, gains, len(failures)
 
 
+def verified_cold_pass(models: list) -> tuple:
+    """
+    Update both gains along ``models`` with two cold verified :func:`solve_care` calls.
+
+    Parameters
+    ----------
+    models : list of (A, B)
+        The models of the steps.
+
+    Returns
+    -------
+    tuple
+        ``(times in s, fallbacks)``.
+
+    """
+    w_inv = np.linalg.inv(W_KF)
+    r_inv = np.linalg.inv(R_LQR)
+    fvf = F @ V @ F.T
+    times = []
+    fallbacks = 0
+    clock = time.perf_counter
+    for a, b in models:
+        t0 = clock()
+        sol_x = solve_care(a, b, Q_LQR, R_LQR)
+        sol_p = solve_care(a.T, C.T, fvf, W_KF)
+        r_inv @ b.T @ sol_x.X
+        sol_p.X @ C.T @ w_inv
+        times.append(clock() - t0)
+        fallbacks += int(sol_x.fallback) + int(sol_p.fallback)
+    return times, fallbacks
+
+
 def _stats(times_s: list) -> tuple:
     """Return (mean, p50, p99) in microseconds."""
     us = np.asarray(times_s) * 1e6
@@ -214,13 +248,17 @@ def main(argv: list = None) -> int:
     worst_diff = 0.0
     for name, thetas in sequences.items():
         models = [system_matrices(theta) for theta in thetas]
-        warm_times, cold_times = [], []
+        warm_times, cold_times, verified_times = [], [], []
+        verified_fallbacks = 0
         diff_k = diff_g = 0.0
         iterations = collections.Counter()
         fallbacks = failures = 0
         for _ in range(args.repeats):
             w_t, w_gains, its, fb = warm_pass(models)
             c_t, c_gains, fails = cold_pass(models)
+            v_t, v_fb = verified_cold_pass(models)
+            verified_times += v_t
+            verified_fallbacks += v_fb
             warm_times += w_t
             cold_times += c_t
             iterations += its
@@ -239,6 +277,9 @@ def main(argv: list = None) -> int:
               f'p99 {w_p99:8.1f} us')
         print(f'  cold scipy x2        : mean {c_mean:8.1f} us  p50 {c_p50:8.1f} us  '
               f'p99 {c_p99:8.1f} us')
+        v_mean, v_p50, v_p99 = _stats(verified_times)
+        print(f'  cold solve_care x2   : mean {v_mean:8.1f} us  p50 {v_p50:8.1f} us  '
+              f'p99 {v_p99:8.1f} us  (verified chain, {verified_fallbacks} fallbacks)')
         print(f'  speed-up             : {ratio:.1f}x (mean), {c_p50 / w_p50:.1f}x (p50)')
         print(f'  max rel. difference  : K {diff_k:.2e}, G {diff_g:.2e}')
         common = ', '.join(f'{k}: {v}' for k, v in iterations.most_common(4))
