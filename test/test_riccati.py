@@ -198,8 +198,8 @@ thetas = st.tuples(log_kf, log_kbw, log_kbw).map(lambda t: [10.0 ** v for v in t
 
 @settings(max_examples=60, deadline=None)
 @given(theta=thetas, step=st.floats(min_value=-0.01, max_value=0.01),
-       kalman=st.booleans())
-def test_property_verified_and_warm_equals_cold(theta, step, kalman):
+       kalman=st.booleans(), history=st.integers(min_value=1, max_value=3))
+def test_property_verified_and_warm_equals_cold(theta, step, kalman, history):
     build = paper_kalman if kalman else paper_lqr
     a, b, q, r = build(theta)
     cold = solve_care(a, b, q, r)
@@ -207,7 +207,9 @@ def test_property_verified_and_warm_equals_cold(theta, step, kalman):
     reference = lqr_gain(scipy_reference(a, b, q, r), b, r)
     assert rel(lqr_gain(cold.X, b, r), reference) <= GAIN_TOLERANCE
     warm = WarmCareSolver(q, r)
-    warm.solve(*build([v * (1.0 + step) for v in theta])[:2])
+    # Drift towards theta in `history` steps, so that extrapolated starts are used too.
+    for k in range(history, 0, -1):
+        warm.solve(*build([v * (1.0 + k * step) for v in theta])[:2])
     sol = warm.solve(a, b)
     assert_verified(sol, a, b, q, r)
     assert not sol.fallback and sol.method == 'newton-warm'
@@ -349,6 +351,16 @@ def test_warm_fallback_when_newton_needs_too_many_iterations():
     sol = warm.solve(a2, b)
     assert sol.fallback and sol.method == 'scipy'
     assert rel(sol.X, scipy_reference(a2, b, q, r)) <= 1e-10
+
+
+def test_warm_solver_follows_a_changing_input_matrix():
+    a, b, q, r = paper_lqr([0.1, 2 * math.pi, 2 * math.pi])
+    warm = WarmCareSolver(q, r)
+    for scale in (1.0, 1.0, 1.01, 1.02, 1.02):
+        sol = warm.solve(a, scale * b)
+        reference = scipy_reference(a, scale * b, q, r)
+        assert rel(lqr_gain(sol.X, scale * b, r), lqr_gain(reference, scale * b, r)) \
+            <= GAIN_TOLERANCE
 
 
 def test_reset_forgets_the_warm_start():

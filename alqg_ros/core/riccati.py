@@ -727,6 +727,9 @@ class WarmCareSolver:
         self._n = self._q.shape[0]
         self._m = self._r.shape[0]
         self._q_norm = float(np.linalg.norm(self._q))
+        # G = B R^-1 B^T of the last B (B is usually the same every step).
+        self._g_key: Optional[bytes] = None
+        self._g = np.zeros((self._n, self._n))
         self._history = np.zeros((3, self._n * self._n))
         self.reset()
 
@@ -787,8 +790,13 @@ class WarmCareSolver:
         n = self._n
         a = _matrix(a, 'A', rows=n, cols=n)
         b = _matrix(b, 'B', rows=n, cols=self._m)
-        bl = b @ self._r_inv_factor
-        g = bl @ bl.T
+        key = b.tobytes()
+        if key == self._g_key:
+            g = self._g
+        else:
+            bl = b @ self._r_inv_factor
+            g = bl @ bl.T
+            self._g_key, self._g = key, g
         orders = min(self._max_order, self._count - 1) + 1
         candidates = _EXTRAPOLATION[:orders, :self._count] @ self._history[:self._count]
         order = min(self._order, orders - 1)
