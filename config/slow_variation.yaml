@@ -1,9 +1,10 @@
 # Issue 5: the time-varying truth of section 2.4 at a slower 0.5 Hz (amplitude = nominal, as in
-# the paper), model known at the start.
+# the paper), model known at the start. The run lasts one whole period (2 s) so that it passes
+# through the trough where every parameter is zero, as the 2 Hz run does twice.
 version: 1
 name: slow_variation
 description: 'Issue 5: 0.5 Hz sine variation of every parameter, nominal initial model'
-duration: 1.0                # s (chapter 2: "run for 1 second")
+duration: 2.0                # s: one whole 0.5 Hz period (1 s would see only its upper half)
 dt: 0.001                    # s (chapter 2: "base time step of 0.001 seconds")
 reference:                   # chapter 2: "a 4 Hz square wave"; levels are this package's choice
   kind: square_wave          # (docs/scenarios.md): 2.0 / 1.0 rad/s bracket the initial rates
