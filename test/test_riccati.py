@@ -92,10 +92,11 @@ def test_scalar_care_matches_closed_form(a, b, q, r):
     assert sol.X[0, 0] == pytest.approx(expected, rel=1e-12, abs=1e-14)
     assert_verified(sol, *(np.array(m, dtype=float) for m in args))
     warm = WarmCareSolver([[q]], [[r]])
-    warm.solve([[a]], [[b]])
+    warm.solve([[a * 1.001 - 1e-3]], [[b]])
     again = warm.solve([[a]], [[b]])
     assert again.method == 'newton-warm' and not again.fallback
-    assert again.X[0, 0] == pytest.approx(expected, rel=1e-12, abs=1e-14)
+    assert again.X[0, 0] == pytest.approx(expected, rel=10 * riccati.NEWTON_TOLERANCE,
+                                          abs=1e-14)
 
 
 @pytest.mark.parametrize('a, c, f, v, w', [
@@ -212,7 +213,8 @@ def test_property_verified_and_warm_equals_cold(theta, step, kalman, history):
         warm.solve(*build([v * (1.0 + k * step) for v in theta])[:2])
     sol = warm.solve(a, b)
     assert_verified(sol, a, b, q, r)
-    assert not sol.fallback and sol.method == 'newton-warm'
+    same = np.array_equal(build([v * (1.0 + step) for v in theta])[0], a)
+    assert not sol.fallback and sol.method == ('cached' if same else 'newton-warm')
     assert rel(lqr_gain(sol.X, b, r), reference) <= GAIN_TOLERANCE
 
 
@@ -363,13 +365,28 @@ def test_warm_solver_follows_a_changing_input_matrix():
             <= GAIN_TOLERANCE
 
 
+def test_same_equation_returns_a_copy_of_the_last_solution():
+    a, b, q, r = paper_lqr([0.1, 2 * math.pi, 2 * math.pi])
+    warm = WarmCareSolver(q, r)
+    first = warm.solve(a, b)
+    second = warm.solve(a.copy(), b.copy())
+    assert second.method == 'cached' and not second.fallback and second.iterations == 0
+    assert np.array_equal(second.X, first.X) and second.X is not first.X
+    second.X[0, 0] = 1e6   # the caller's copy; the solver's memory is untouched
+    assert warm.solve(a, b).X[0, 0] == first.X[0, 0]
+    a2 = a.copy()
+    a2[0, 0] *= 1.0 + 1e-15   # any change is a new equation
+    assert warm.solve(a2, b).method == 'newton-warm'
+    assert warm.solve(a2, 1.01 * b).method == 'newton-warm'
+
+
 def test_reset_forgets_the_warm_start():
     a, b, q, r = paper_lqr([0.1, 2 * math.pi, 2 * math.pi])
     warm = WarmCareSolver(q, r)
     assert warm.solution is None
     assert warm.solve(a, b).method == 'scipy'
-    assert warm.solve(a, b).method == 'newton-warm'
-    again = warm.solve(a, b)
+    again = warm.solve(a * 1.001, b)
+    assert again.method == 'newton-warm'
     assert np.array_equal(warm.solution, again.X)
     warm.reset()
     assert warm.solution is None
@@ -437,7 +454,7 @@ def test_bad_inputs_to_warm_solver():
         warm.solve(A4, np.ones((4, 3)))
     with pytest.raises(NonFiniteError, match='A must be finite'):
         warm.solve(A4 * np.nan, B4)
-    assert warm.solve(A4, B4).method == 'newton-warm'   # a rejected input leaves it usable
+    assert warm.solve(A4 * 1.001, B4).method == 'newton-warm'   # still usable after rejections
 
 
 def test_unstabilisable_mode_raises_riccati_error():

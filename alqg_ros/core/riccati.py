@@ -64,7 +64,9 @@ class CareSolution:
         The symmetric stabilising solution.
     method : str
         The method that produced it: ``'newton-warm'`` (Newton-Kleinman from the previous or
-        given solution), ``'scipy'`` (balanced ``solve_continuous_are``),
+        given solution), ``'cached'`` (:class:`WarmCareSolver` given the same ``(A, B)`` as
+        in its last solve: that verified solution), ``'scipy'`` (balanced
+        ``solve_continuous_are``),
         ``'scipy-unbalanced'``, ``'schur'`` (own ordered Schur of the Hamiltonian),
         ``'newton-bass'`` (Newton-Kleinman from a Bass stabilising gain); a ``'+newton'``
         suffix means the direct result was polished by Newton-Kleinman.
@@ -694,7 +696,9 @@ class WarmCareSolver:
     one small Lyapunov solve (:func:`solve_lyapunov`). When the start does not stabilise the
     new A, Newton does not converge in ``max_iterations`` or the result fails verification,
     the previous solution is tried as the start, then the cold chain runs and the solution
-    reports ``fallback=True``.
+    reports ``fallback=True``. A solve with exactly the same ``(A, B)`` as the last one (a
+    frozen model, e.g. without adaptation) returns a copy of that verified solution
+    (``method='cached'``).
 
     Warm start: when the models change smoothly from step to step (the adapter's ramps, the
     paper's sinusoidal parameters) the polynomial extrapolation of the last solutions
@@ -750,6 +754,13 @@ class WarmCareSolver:
         self._count = 0
         self._order = self._max_order
         self._contraction: Optional[float] = None
+        self._solved: Optional[CareSolution] = None
+        self._solved_a: Optional[bytes] = None
+        self._solved_b: Optional[bytes] = None
+
+    def _remember(self, a: np.ndarray, b: np.ndarray, sol: CareSolution) -> None:
+        """Remember the equation ``(a, b)`` that ``sol`` solves, for repeated calls."""
+        self._solved, self._solved_a, self._solved_b = sol, a.tobytes(), b.tobytes()
 
     def _store(self, x: np.ndarray) -> None:
         """Push ``x`` onto the history of solutions (most recent first)."""
@@ -786,6 +797,7 @@ class WarmCareSolver:
         if self._count == 0:
             sol = solve_care(a, b, self._q, self._r)
             self._store(sol.X)
+            self._remember(np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64), sol)
             return sol
         n = self._n
         a = _matrix(a, 'A', rows=n, cols=n)
@@ -797,6 +809,10 @@ class WarmCareSolver:
             bl = b @ self._r_inv_factor
             g = bl @ bl.T
             self._g_key, self._g = key, g
+        a_key = a.tobytes()
+        if a_key == self._solved_a and key == self._solved_b:
+            # The same equation as last time: its verified solution (a copy) is the answer.
+            return CareSolution(self._solved.X.copy(), 'cached', 0, self._solved.residual, False)
         orders = min(self._max_order, self._count - 1) + 1
         candidates = _EXTRAPOLATION[:orders, :self._count] @ self._history[:self._count]
         order = min(self._order, orders - 1)
@@ -818,10 +834,13 @@ class WarmCareSolver:
                 squared = (errors * errors).sum(axis=1).tolist()
                 self._order = squared.index(min(squared))
             self._store(x)
-            return CareSolution(x, 'newton-warm', iterations, res, False)
+            sol = CareSolution(x, 'newton-warm', iterations, res, False)
+            self._solved, self._solved_a, self._solved_b = sol, a_key, key
+            return sol
         sol = solve_care(a, b, self._q, self._r)
         sol = CareSolution(sol.X, sol.method, iterations + sol.iterations, sol.residual, True)
         # A fallback means the model jumped: do not extrapolate across the jump.
         self._count = 0
         self._store(sol.X)
+        self._solved, self._solved_a, self._solved_b = sol, a_key, key
         return sol
