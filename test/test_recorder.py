@@ -151,12 +151,13 @@ def run_against_process(graph, proc, steps):
     return sent
 
 
-@pytest.mark.parametrize('signum', [signal.SIGINT, signal.SIGTERM])
-def test_signal_finishes_the_bag_with_every_message(tmp_path, typestore, signum):
+@pytest.mark.parametrize('signum, params', [
+    (signal.SIGINT, ()), (signal.SIGTERM, ('executor:=single', 'message_info:=true'))])
+def test_signal_finishes_the_bag_with_every_message(tmp_path, typestore, signum, params):
     """SIGINT/SIGTERM: the process drains, writes summary and metadata.yaml, exits 0."""
     steps = 300
     with ros_graph('single') as graph:
-        proc = recorder_process(graph.domain_id, tmp_path, 'sig')
+        proc = recorder_process(graph.domain_id, tmp_path, 'sig', *params)
         try:
             sent = run_against_process(graph, proc, steps)
             proc.send_signal(signum)
@@ -174,6 +175,17 @@ def test_signal_finishes_the_bag_with_every_message(tmp_path, typestore, signum)
     assert summary is not None and summary.statistics.message_count == info['message_count']
     for label, pairs in readers_decode(bag, typestore).items():
         assert by_topic(pairs) == expected_plain(sent), label
+    with open(bag / 'sig_0.mcap', 'rb') as stream:
+        times = {}
+        for _, channel, message in make_reader(stream).iter_messages(log_time_order=False):
+            times.setdefault(channel.topic, []).append(
+                (message.log_time, message.publish_time, message.sequence))
+    for topic, rows in times.items():
+        if params:  # message info: source time before receive time, sequence 1..N
+            assert [seq for _, _, seq in rows] == list(range(1, steps + 1)), topic
+            assert all(pub <= log for log, pub, _ in rows), topic
+        else:  # EventsExecutor: no message info
+            assert all(pub == log and seq == 0 for log, pub, seq in rows), topic
 
 
 def count_readable(path):

@@ -485,7 +485,8 @@ def trim_cdr_padding(data: bytes, type_name: str, definitions: MessageDefinition
 
     The kept length is the content length rounded up to 4 bytes (what DDS puts on the wire);
     bytes past it are padding that no field owns. Data that is already that short is returned
-    unchanged.
+    unchanged. The padding bytes are not necessarily zero (rclpy's
+    serializer leaves them uninitialised), so the layout is always walked.
 
     Parameters
     ----------

@@ -200,16 +200,20 @@ class BagWriter:
         try:
             return action()
         except OSError as error:
-            self.failed = error
-            message = (f'writing {self.path!r} failed after {self._file.position} bytes: '
-                       f'{error.strerror or error}')
-            try:
-                with open(self._failed_path, 'w', encoding='utf-8') as note:
-                    note.write(message + '\nThe bag is incomplete; alqg_ros.bag.recover() '
-                               'can rebuild what was written.\n')
-            except OSError:
-                pass
-            raise BagWriteError(message) from error
+            self._fail(error)
+
+    def _fail(self, error: OSError) -> None:
+        """Mark the bag as failed, leave a FAILED note if possible, raise BagWriteError."""
+        self.failed = error
+        message = (f'writing {self.path!r} failed after {self._file.position} bytes: '
+                   f'{error.strerror or error}')
+        try:
+            with open(self._failed_path, 'w', encoding='utf-8') as note:
+                note.write(message + '\nThe bag is incomplete; alqg_ros.bag.recover() '
+                           'can rebuild what was written.\n')
+        except OSError:
+            pass
+        raise BagWriteError(message) from error
 
     # -- topics ----------------------------------------------------------------------------
     def add_topic(self, topic: str, type_name: str,
@@ -327,10 +331,13 @@ class BagWriter:
                 data = trim_cdr_padding(data, info.type, self._definitions)
             log_time = int(log_time)
             publish = log_time if publish_time is None else int(publish_time)
-            channel = self._channels[topic]
-            self._guard(lambda: self._writer.add_message(
-                channel_id=channel, log_time=log_time, data=data, publish_time=publish,
-                sequence=int(sequence) & 0xFFFFFFFF))
+            if self.failed is not None or self._closed:
+                self._guard(lambda: None)  # raises the right error
+            try:
+                self._writer.add_message(self._channels[topic], log_time, data, publish,
+                                         int(sequence) & 0xFFFFFFFF)
+            except OSError as error:
+                self._fail(error)
             info.message_count += 1
             if self._start_ns is None or log_time < self._start_ns:
                 self._start_ns = log_time

@@ -11,8 +11,11 @@ every publisher offers reliable, transient_local if every publisher offers it (s
 keep_all history by default so the reader queue never drops.
 
 Each message is written with ``log_time`` = receive time (system clock, or ``/clock`` when
-``use_sim_time`` is true, as rosbag2 does), ``publish_time`` = the publisher's source
-timestamp from the message info and ``sequence`` = the publication sequence number.
+``use_sim_time`` is true, as rosbag2 does). With ``executor:=single message_info:=true``,
+``publish_time`` is the publisher's source timestamp and ``sequence`` its publication sequence
+number, from the rclpy message info; the default ``executor:=events`` (rclpy's
+EventsExecutor, markedly cheaper per message) cannot deliver message info in rclpy 7.1, so
+there ``publish_time`` = ``log_time`` and ``sequence`` = 0 (see docs/bags.md).
 
 SIGINT and SIGTERM drain the subscriptions and finish the bag (last chunk, summary, indexes,
 ``metadata.yaml``) before the process exits with status 0; a write error (disk full, unwritable
@@ -157,9 +160,9 @@ class RecorderNode(Node):
         ``zstd``, ``lz4`` or ``none`` chunk compression (parameter ``compression``).
     message_info : bool, optional
         Take publish time and sequence number with each message (parameter
-        ``message_info``, default true). Pass ``False`` when the node is spun by rclpy's
-        ``EventsExecutor``, which cannot deliver message info (``publish_time`` then equals
-        the receive time).
+        ``message_info``, default false because rclpy 7.1's ``EventsExecutor`` cannot deliver
+        message info; ``publish_time`` then equals the receive time). Pass ``True`` only if a
+        ``SingleThreadedExecutor`` (or another executor that supports it) spins the node.
     node_name : str
         Node name.
     **node_kwargs
@@ -220,10 +223,10 @@ class RecorderNode(Node):
         declare('custom_data', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
             description='key=value entries for metadata.yaml custom_data (e.g. alqg.dt=0.001, '
                         'alqg.scenario=NAME, read by alqg report)'))
-        declare('executor', 'single', ParameterDescriptor(
-            description='single (SingleThreadedExecutor) or events (rclpy EventsExecutor, '
-                        'faster, needs message_info:=false)'))
-        declare('message_info', True, ParameterDescriptor(
+        declare('executor', 'events', ParameterDescriptor(
+            description='events (rclpy EventsExecutor, the faster; needs message_info:=false) '
+                        'or single (SingleThreadedExecutor)'))
+        declare('message_info', False, ParameterDescriptor(
             description='take the message info (publish time, sequence number) with each '
                         "message; rclpy 7.1's EventsExecutor cannot deliver it"))
 
