@@ -26,15 +26,16 @@ from alqg_ros.core.errors import ShapeError
 from alqg_ros.core.validation import ArrayLike
 
 #: Largest accepted relative residual of a solution (see :func:`relative_residual`). Cold
-#: scipy solutions of the paper's equations have residuals near 1e-13; 1e-10 leaves room for
-#: ill-conditioned models while rejecting solutions that are wrong in the 10th digit.
+#: scipy solutions of the paper's equations have 1e-14 to 2e-11 (the largest at k_f = 10),
+#: warm Newton ones 1e-16 to 1e-12; 1e-10 leaves room for ill-conditioned models while
+#: rejecting solutions that are wrong in the 10th digit (those are polished by Newton).
 RESIDUAL_TOLERANCE = 1e-10
 #: Relative tolerance of the symmetry checks of Q and R (times the largest absolute entry).
 SYMMETRY_TOLERANCE = 1e-12
 #: Newton-Kleinman stops when the predicted relative error of X (Frobenius norm) after the
 #: last step is below this; see :func:`newton_kleinman`. Gains must match a cold scipy
 #: solution to 1e-8 relative; 1e-10 leaves a factor 100, and scipy's own solutions of the
-#: paper's equations differ from exact ones by about 1e-13 to 1e-12.
+#: paper's equations are not more accurate than 1e-13 to 1e-10.
 NEWTON_TOLERANCE = 1e-10
 #: Newton-Kleinman stops anyway when a step is this small relative to X (rounding level).
 NEWTON_STEP_FLOOR = 1e-13
@@ -66,8 +67,8 @@ class CareSolution:
         The method that produced it: ``'newton-warm'`` (Newton-Kleinman from the previous or
         given solution), ``'cached'`` (:class:`WarmCareSolver` given the same ``(A, B)`` as
         in its last solve: that verified solution), ``'scipy'`` (balanced
-        ``solve_continuous_are``),
-        ``'scipy-unbalanced'``, ``'schur'`` (own ordered Schur of the Hamiltonian),
+        ``solve_continuous_are``), ``'scipy-unbalanced'``, ``'schur'`` (own ordered Schur of
+        the Hamiltonian),
         ``'newton-bass'`` (Newton-Kleinman from a Bass stabilising gain); a ``'+newton'``
         suffix means the direct result was polished by Newton-Kleinman.
     iterations : int
