@@ -39,6 +39,16 @@ def test_defaults_are_off_and_reported_as_such():
         assert step.integral_gain is None
 
 
+def test_explicitly_off_options_change_nothing():
+    # The paper's path must be the same to the bit whatever the inactive options say.
+    base = _run(200, (2.0, 1.0), adapter=AdapterConfig(kind='paper'))
+    off = _run(200, (2.0, 1.0), adapter=AdapterConfig(kind='paper'), integral_action=False,
+               voltage_limit=None, anti_windup='back_calculation', integral_weight=(1.0, 2.0))
+    for (_, a), (_, b) in zip(base, off):
+        np.testing.assert_array_equal(a.u, b.u)
+        np.testing.assert_array_equal(a.theta, b.theta)
+
+
 def test_integral_action_removes_steady_state_error_of_the_wrong_model():
     # With the wrong fixed model the feedforward (eqs. 1.13-1.14) is wrong and a constant
     # error remains; the integrator of a stable augmented loop can only rest where the

@@ -7,6 +7,8 @@ from alqg_ros.core.errors import InputTypeError, ParameterError
 from alqg_ros.core.model import NOMINAL_THETA
 from alqg_ros.core.plant import Plant, PlantConfig
 from alqg_ros.core.rls_adapter import RlsAdapter, RlsOptions
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import numpy as np
 import pytest
 
@@ -70,6 +72,25 @@ def test_bounds_never_left_and_finite_under_heavy_noise(seed):
         assert np.all(np.isfinite(out.theta))
         assert np.all(out.theta >= bounds.lower) and np.all(out.theta <= bounds.upper)
         assert np.all(adapter.covariance <= max_var * (1.0 + 1e-12))
+
+
+_FINITE = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(y=st.lists(_FINITE, min_size=4, max_size=4),
+       y_prev=st.lists(_FINITE, min_size=4, max_size=4),
+       u=st.lists(_FINITE, min_size=2, max_size=2),
+       theta=st.tuples(st.floats(1e-4, 5.0), st.floats(0.1, 2000.0), st.floats(0.1, 2000.0)))
+def test_any_finite_input_gives_estimates_in_bounds(y, y_prev, u, theta):
+    bounds = ParameterBounds()
+    adapter = _rls()
+    out = adapter.update(AdapterInput(k=1, dt=1e-3, theta=np.array(theta), x_hat=np.zeros(4),
+                                      y=np.array(y), u_prev=np.array(u),
+                                      y_prev=np.array(y_prev)))
+    assert np.all(np.isfinite(out.theta))
+    assert np.all(out.theta >= bounds.lower) and np.all(out.theta <= bounds.upper)
+    assert np.all(np.isfinite(adapter.covariance))
 
 
 def test_projection_is_reported():
