@@ -372,8 +372,9 @@ def test_same_equation_returns_a_copy_of_the_last_solution():
     second = warm.solve(a.copy(), b.copy())
     assert second.method == 'cached' and not second.fallback and second.iterations == 0
     assert np.array_equal(second.X, first.X) and second.X is not first.X
-    second.X[0, 0] = 1e6   # the caller's copy; the solver's memory is untouched
-    assert warm.solve(a, b).X[0, 0] == first.X[0, 0]
+    expected = first.X[0, 0]
+    second.X[0, 0] = first.X[0, 0] = 1e6   # the caller's arrays; the solver keeps its own
+    assert warm.solve(a, b).X[0, 0] == expected
     a2 = a.copy()
     a2[0, 0] *= 1.0 + 1e-15   # any change is a new equation
     assert warm.solve(a2, b).method == 'newton-warm'

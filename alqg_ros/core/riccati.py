@@ -669,6 +669,8 @@ def solve_care(a: ArrayLike, b: ArrayLike, q: ArrayLike, r: ArrayLike, *,
 
 #: Rows give the extrapolations of order 0, 1, 2 from the last three solutions
 #: ``[X_k-1, X_k-2, X_k-3]``: ``X_k-1``, ``2 X_k-1 - X_k-2``, ``3 X_k-1 - 3 X_k-2 + X_k-3``.
+#: Solves between two reviews of the extrapolation order while one Newton step suffices.
+_ORDER_REVIEW_PERIOD = 16
 _EXTRAPOLATION = np.array([[1.0, 0.0, 0.0], [2.0, -1.0, 0.0], [3.0, -3.0, 1.0]])
 
 
@@ -706,8 +708,9 @@ class WarmCareSolver:
     (``2 X_k-1 - X_k-2`` is off by O(dA^2), ``3 X_k-1 - 3 X_k-2 + X_k-3`` by O(dA^3)) is a much
     better start than ``X_k-1`` (off by O(dA)), and one Newton step instead of two reaches the
     tolerance. When the models jump about (noisy adaptation) extrapolation amplifies the
-    jumps. The solver therefore measures after every solve which order would have been the
-    best start and uses that order at the next step.
+    jumps. The solver therefore measures which order would have been the best start and uses
+    that order from the next step on; it measures after every solve that needed more than one
+    Newton step, and every 16 solves otherwise.
 
     """
 
@@ -754,14 +757,16 @@ class WarmCareSolver:
         """Forget the warm start and the contraction estimate: the next solve is a cold one."""
         self._count = 0
         self._order = self._max_order
+        self._since_choice = 0
         self._contraction: Optional[float] = None
-        self._solved: Optional[CareSolution] = None
+        self._solved_residual = 0.0
         self._solved_a: Optional[bytes] = None
         self._solved_b: Optional[bytes] = None
 
     def _remember(self, a: np.ndarray, b: np.ndarray, sol: CareSolution) -> None:
         """Remember the equation ``(a, b)`` that ``sol`` solves, for repeated calls."""
-        self._solved, self._solved_a, self._solved_b = sol, a.tobytes(), b.tobytes()
+        self._solved_residual, self._solved_a, self._solved_b = (
+            sol.residual, a.tobytes(), b.tobytes())
 
     def _store(self, x: np.ndarray) -> None:
         """Push ``x`` onto the history of solutions (most recent first)."""
@@ -813,15 +818,18 @@ class WarmCareSolver:
         a_key = a.tobytes()
         if a_key == self._solved_a and key == self._solved_b:
             # The same equation as last time: its verified solution (a copy) is the answer.
-            return CareSolution(self._solved.X.copy(), 'cached', 0, self._solved.residual, False)
-        orders = min(self._max_order, self._count - 1) + 1
-        candidates = _EXTRAPOLATION[:orders, :self._count] @ self._history[:self._count]
+            return CareSolution(self._history[0].reshape(n, n).copy(), 'cached', 0,
+                                self._solved_residual, False)
+        count = self._count
+        orders = min(self._max_order, count - 1) + 1
         order = min(self._order, orders - 1)
+        history = self._history
         starts = [order] if order == 0 else [order, 0]
         iterations = 0
         for start in starts:
+            x0 = history[0] if start == 0 else _EXTRAPOLATION[start, :count] @ history[:count]
             x, its, why, self._contraction = newton_kleinman(
-                a, g, self._q, candidates[start].reshape(n, n),
+                a, g, self._q, x0.reshape(n, n),
                 max_iterations=self._max_iterations, tolerance=self._tolerance,
                 check_first=True, contraction=self._contraction)
             iterations += its
@@ -830,18 +838,21 @@ class WarmCareSolver:
             x, res, why = _verify(a, g, self._q, x, iterate=True, q_norm=self._q_norm)
             if x is None:
                 continue
-            if orders > 1:
-                errors = candidates - x.ravel()
+            self._since_choice += 1
+            if orders > 1 and (iterations > 1 or self._since_choice >= _ORDER_REVIEW_PERIOD):
+                # Which start would have been closest? Reviewed when this one needed more
+                # than one Newton step, and every _ORDER_REVIEW_PERIOD solves anyway.
+                errors = _EXTRAPOLATION[:orders, :count] @ history[:count] - x.ravel()
                 squared = (errors * errors).sum(axis=1).tolist()
                 self._order = squared.index(min(squared))
+                self._since_choice = 0
             self._store(x)
-            sol = CareSolution(x, 'newton-warm', iterations, res, False)
-            self._solved, self._solved_a, self._solved_b = sol, a_key, key
-            return sol
+            self._solved_residual, self._solved_a, self._solved_b = res, a_key, key
+            return CareSolution(x, 'newton-warm', iterations, res, False)
         sol = solve_care(a, b, self._q, self._r)
         sol = CareSolution(sol.X, sol.method, iterations + sol.iterations, sol.residual, True)
         # A fallback means the model jumped: do not extrapolate across the jump.
         self._count = 0
         self._store(sol.X)
-        self._solved, self._solved_a, self._solved_b = sol, a_key, key
+        self._solved_residual, self._solved_a, self._solved_b = sol.residual, a_key, key
         return sol
