@@ -239,3 +239,20 @@ def test_unwritable_output_dir_exits_with_a_clear_error(tmp_path):
         out, err = proc.communicate(timeout=60)
     assert proc.returncode == 1
     assert 'cannot create bag' in err and str(blocker) in err
+
+
+def test_close_right_after_the_last_publish_keeps_every_message(tmp_path):
+    """close() takes what the executor has not dispatched yet: nothing is lost."""
+    with ros_graph('events') as graph:
+        source = graph.add(rclpy.create_node('scripted', context=graph.context))
+        pubs = publishers_for(source, ['/alqg/command', '/alqg/state_estimate'])
+        recorder = graph.add(RecorderNode(str(tmp_path), 'late', context=graph.context))
+        assert graph.spin_until(lambda: recorder.is_recording(list(pubs)) and all(
+            p.get_subscription_count() >= 1 for p in pubs.values()), 20.0)
+        sent = publish_steps(graph, pubs, 500, spin_every=10 ** 9)
+        for pub in pubs.values():
+            assert pub.wait_for_all_acked(Duration(seconds=20))
+        before = recorder.received
+        info = recorder.close()
+    assert before < 1000  # the executor had not dispatched them all
+    assert info['message_count'] == sum(len(v) for v in sent.values()) == 1000

@@ -258,6 +258,7 @@ class RecorderNode(Node):
             raise ParameterError(f'topic_regex {regex!r} is not a regular expression: {error}')
         self._sim_time = bool(value('use_sim_time').value)
         self._with_info = bool(value('message_info').value)
+        self._clock = self.get_clock()
         if value('executor').value not in ('single', 'events'):
             raise ParameterError(
                 f'executor must be single or events, got {value("executor").value!r}')
@@ -342,29 +343,29 @@ class RecorderNode(Node):
                 request_qos(offered, self._history, self._depth), raw=True)
             self.get_logger().info(f'recording {topic} ({type_name})')
 
+    def _record_raw(self, topic: str, data: bytes, info: Optional[dict]) -> None:
+        """Write one received message (``info``: rclpy message info, or None)."""
+        if self.error is not None:
+            return
+        now = self._clock.now().nanoseconds if self._sim_time else time.time_ns()
+        if info is None:
+            publish, sequence = now, 0
+        else:
+            publish = info.get('source_timestamp') or now
+            sequence = info.get('publication_sequence_number') or 0
+        try:
+            self.writer.write(topic, data, now, publish, sequence)
+        except BagError as error:
+            self.error = error
+            self.get_logger().error(f'recording stopped: {error}')
+            return
+        self.received += 1
+
     def _callback_for(self, topic: str):
-        writer = self.writer
-        sim_time = self._sim_time
-        clock = self.get_clock()
-
-        def record(data: bytes, publish_time: Optional[int], sequence: int) -> None:
-            if self.error is not None:
-                return
-            now = clock.now().nanoseconds if sim_time else time.time_ns()
-            try:
-                writer.write(topic, data, now, publish_time or now, sequence)
-            except BagError as error:
-                self.error = error
-                self.get_logger().error(f'recording stopped: {error}')
-                return
-            self.received += 1
-
+        record = self._record_raw
         if not self._with_info:
-            return lambda data: record(data, None, 0)
-
-        def callback(data: bytes, info) -> None:
-            record(data, info.get('source_timestamp'), info.get('publication_sequence_number'))
-        return callback
+            return lambda data: record(topic, data, None)
+        return lambda data, info: record(topic, data, info)
 
     @property
     def subscribed_topics(self) -> List[str]:
@@ -389,9 +390,40 @@ class RecorderNode(Node):
         return all(t in self._recorded for t in topics)
 
     # -- shutdown --------------------------------------------------------------------------
+    def take_pending(self) -> int:
+        """
+        Record every message already waiting in the subscriptions' queues, without an executor.
+
+        Returns
+        -------
+        int
+            Number of messages taken.
+
+        """
+        taken = 0
+        progress = True
+        while progress and self.error is None:
+            progress = False
+            for topic, sub in self._recorded.items():
+                if sub is None:
+                    continue
+                with sub.handle:
+                    item = sub.handle.take_message(sub.msg_type, True)
+                if item is None:
+                    continue
+                progress = True
+                taken += 1
+                data, info = item
+                self._record_raw(topic, data, info if self._with_info else None)
+        return taken
+
     def close(self) -> dict:
         """
-        Stop recording and finish the bag (summary, indexes, metadata.yaml).
+        Stop recording, take what is still queued, finish the bag (summary, metadata.yaml).
+
+        Messages that reached the recorder's readers but were not yet dispatched by the executor
+        are written too (:meth:`take_pending`), so an in-process caller can close right after
+        the graph finished without spinning again.
 
         Returns
         -------
@@ -402,8 +434,10 @@ class RecorderNode(Node):
         if self._discovery_timer is not None:
             self.destroy_timer(self._discovery_timer)
             self._discovery_timer = None
+        self.take_pending()
         for sub in self._recorded.values():
-            self.destroy_subscription(sub)
+            if sub is not None:
+                self.destroy_subscription(sub)
         self._recorded = dict.fromkeys(self._recorded)
         if self.writer.failed is not None:
             raise BagWriteError(f'bag {self.writer.path} is incomplete: {self.writer.failed}')
