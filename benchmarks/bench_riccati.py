@@ -5,7 +5,8 @@ Run from the repository root as ``python benchmarks/bench_riccati.py`` (``--help
 options). Along a realistic sequence of models (the paper's adapted start
 ``[0.1, 2 pi, 2 pi]`` ramping to the true ``[0.0522, 20 pi, 20 pi]`` over 1000 steps, then the
 2 Hz sinusoidal variation of section 2.4, ``theta = theta_true (1 + sin(2 pi 2 t))``, over
-1 s at dt = 1 ms), every step computes both gains
+1 s at dt = 1 ms; and, for information, the ramp with a 0.2 % random jitter per step), every
+step computes both gains
 
 - warm: ``WarmCareSolver.solve`` for the LQR (eqs. 1.15, 1.17-1.18) and for the filter
   through duality (eqs. 1.20-1.22, ``F = V = C = I``), then ``K = R^-1 B^T X`` and
@@ -48,6 +49,8 @@ W_KF = np.diag([2e-4, 2e-4, 1e-4, 1e-4])     # eq. 1.22
 F = V = C = np.eye(4)                        # eqs. 1.10, 1.21
 SPEEDUP_TARGET = 10.0
 DIFFERENCE_TARGET = 1e-8
+#: Sequences the targets apply to (``noisy`` is printed for information).
+TARGET_SEQUENCES = ('ramp', 'sine')
 
 
 def model_sequence(steps: int, dt: float = 1e-3) -> dict:
@@ -64,14 +67,18 @@ def model_sequence(steps: int, dt: float = 1e-3) -> dict:
     Returns
     -------
     dict
-        ``{'ramp': [...], 'sine': [...]}`` lists of ``theta`` arrays.
+        ``{'ramp': [...], 'sine': [...], 'noisy': [...]}`` lists of ``theta`` arrays;
+        ``noisy`` is the ramp with a seeded 0.2 % random jitter per step, like an adapter
+        driven by sensor noise (the warm solver's extrapolation then stops paying).
 
     """
     start = np.array([0.1, 2.0 * math.pi, 2.0 * math.pi])
     true = np.array([0.0522, 20.0 * math.pi, 20.0 * math.pi])
     ramp = [start + (true - start) * k / max(steps - 1, 1) for k in range(steps)]
     sine = [true * (1.0 + math.sin(2.0 * math.pi * 2.0 * k * dt)) for k in range(steps)]
-    return {'ramp': ramp, 'sine': sine}
+    rng = np.random.default_rng(20130527)
+    noisy = [theta * (1.0 + 2e-3 * rng.standard_normal(3)) for theta in ramp]
+    return {'ramp': ramp, 'sine': sine, 'noisy': noisy}
 
 
 def cold_care(a: np.ndarray, b: np.ndarray, q: np.ndarray, r: np.ndarray,
@@ -270,8 +277,9 @@ def main(argv: list = None) -> int:
         w_mean, w_p50, w_p99 = _stats(warm_times)
         c_mean, c_p50, c_p99 = _stats(cold_times)
         ratio = c_mean / w_mean
-        worst_ratio = min(worst_ratio, ratio)
-        worst_diff = max(worst_diff, diff_k, diff_g)
+        if name in TARGET_SEQUENCES:
+            worst_ratio = min(worst_ratio, ratio)
+            worst_diff = max(worst_diff, diff_k, diff_g)
         print(f'\n[{name}] {len(models)} steps x {args.repeats} passes, both gains per step')
         print(f'  warm Newton-Kleinman : mean {w_mean:8.1f} us  p50 {w_p50:8.1f} us  '
               f'p99 {w_p99:8.1f} us')
@@ -287,7 +295,8 @@ def main(argv: list = None) -> int:
         print(f'  warm fallbacks: {fallbacks}; scipy balanced failures (retried unbalanced): '
               f'{failures}')
     ok = worst_ratio >= SPEEDUP_TARGET and worst_diff <= DIFFERENCE_TARGET
-    print(f'\nworst speed-up {worst_ratio:.1f}x (target >= {SPEEDUP_TARGET:g}x), worst gain '
+    print(f'\n{" and ".join(TARGET_SEQUENCES)}: worst speed-up {worst_ratio:.1f}x (target >= '
+          f'{SPEEDUP_TARGET:g}x), worst gain '
           f'difference {worst_diff:.2e} (target <= {DIFFERENCE_TARGET:g}): '
           f'{"met" if ok else "MISSED"}')
     return 0 if ok or not args.check else 1
