@@ -230,6 +230,30 @@ def test_property_warm_from_far_model_still_correct(first, second):
     assert rel(lqr_gain(sol.X, b, r), reference) <= GAIN_TOLERANCE
 
 
+def test_random_walks_warm_equals_cold():
+    # Seeded random walks in log10 theta, from tiny steps to jumps that force fallbacks.
+    rng = np.random.default_rng(5)
+    low, high = np.array([-4.0, -1.0, -1.0]), np.array([1.0, 3.0, 3.0])
+    fallbacks = 0
+    for walk in range(10):
+        sigma = 10.0 ** rng.uniform(-4.0, -0.5)
+        log_theta = rng.uniform(low, high)
+        lqr = WarmCareSolver(Q_LQR, R_LQR)
+        kf = WarmCareSolver(FVF, W_KF)
+        for _ in range(20):
+            log_theta = np.clip(log_theta + rng.normal(0.0, sigma, 3), low, high)
+            theta = 10.0 ** log_theta
+            a, b, q, r = paper_lqr(theta)
+            sol = lqr.solve(a, b)
+            assert rel(lqr_gain(sol.X, b, r), lqr_gain(scipy_reference(a, b, q, r), b, r)) \
+                <= GAIN_TOLERANCE
+            ak, ck, fvf, w = paper_kalman(theta)
+            kal = kf.solve(ak, ck)
+            assert rel(kal.X, scipy_reference(ak, ck, fvf, w)) <= GAIN_TOLERANCE
+            fallbacks += sol.fallback + kal.fallback
+    assert fallbacks <= 20   # at most 5 % of the 400 solves leave the warm path
+
+
 def test_integral_action_augmented_model():
     # The controller's integral action solves a 6-state CARE (Kronecker path, n = 6).
     a, b = system_matrices([0.1, 2 * math.pi, 2 * math.pi])
