@@ -11,6 +11,8 @@ import textwrap
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
 from mcap_ros2.decoder import DecoderFactory
@@ -27,7 +29,8 @@ import yaml
 from alqg_ros.bag import recover
 from alqg_ros.bag.errors import BagFormatError, BagWriteError
 from alqg_ros.bag.metadata import QosProfile
-from alqg_ros.bag.schemas import cdr_content_length, DEFINITION_SEPARATOR, MessageDefinitions
+from alqg_ros.bag.schemas import (cdr_content_length, DEFINITION_SEPARATOR, MessageDefinitions,
+                                  trim_cdr_padding)
 from alqg_ros.bag.writer import BagWriter
 from alqg_ros.core.errors import ParameterError
 
@@ -136,6 +139,10 @@ def normalise(tree):
     if isinstance(tree, bytes) and len(tree) == 1:
         return tree[0]
     return tree
+
+
+_DEFINITIONS = MessageDefinitions()
+_TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 
 @pytest.fixture(scope='module')
@@ -430,3 +437,42 @@ def test_sigkill_leaves_complete_chunks_readable_and_recover_rebuilds_the_bag(
                   for c, _, raw in reader.messages()]
     assert stamps == list(range(500))
     assert (bag / 'killed_0.mcap.truncated').exists()
+
+
+def test_truncated_cdr_is_refused(definitions):
+    """Data shorter than its own length fields is a BagFormatError, not a silent cut."""
+    data = serialize_message(JointState(name=JOINTS, velocity=[1.0, 2.0]))
+    with pytest.raises(BagFormatError, match='shorter than its content|ends inside'):
+        cdr_content_length(data[:-12], 'sensor_msgs/msg/JointState', definitions)
+    with pytest.raises(BagFormatError, match='encapsulation'):
+        cdr_content_length(b'\x07\x07\x00\x00' + data[4:], 'sensor_msgs/msg/JointState',
+                           definitions)
+
+
+finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
+names = st.text(alphabet=st.characters(min_codepoint=32, max_codepoint=126), max_size=12)
+
+
+@settings(max_examples=150, deadline=None)
+@given(position=st.lists(finite, max_size=5), velocity=st.lists(finite, max_size=5),
+       effort=st.lists(finite, max_size=5), joint_names=st.lists(names, max_size=4),
+       frame=names, data=st.lists(finite, max_size=6), key=names, value=names)
+def test_trimmed_cdr_decodes_to_the_same_values(position, velocity, effort, joint_names, frame,
+                                                data, key, value):
+    """For arbitrary contents, trimmed bytes decode in rosbags and rclpy to the original."""
+    definitions = _DEFINITIONS
+    joint = JointState(name=joint_names, position=position, velocity=velocity, effort=effort)
+    joint.header.frame_id = frame
+    diag = DiagnosticArray(status=[DiagnosticStatus(name=frame, values=[
+        KeyValue(key=key, value=value)])])
+    for msg in (joint, Float64MultiArray(data=data), diag):
+        name = type_name_of(msg)
+        raw = serialize_message(msg)
+        trimmed = trim_cdr_padding(raw, name, definitions)
+        content = cdr_content_length(raw, name, definitions)
+        assert len(trimmed) == min(len(raw), (content + 3) & ~3)
+        assert len(trimmed) - content <= 3  # rclpy was seen to append 12 bytes of garbage
+        assert trimmed == raw[:len(trimmed)]
+        expected = normalise(plain(msg))
+        assert normalise(plain(deserialize_message(trimmed, type(msg)))) == expected
+        assert normalise(plain(_TYPESTORE.deserialize_cdr(trimmed, name))) == expected

@@ -2,6 +2,7 @@
 
 import json
 import math
+from pathlib import Path
 
 from test_bag_reader import offline_record, write_graph_bag
 
@@ -53,3 +54,20 @@ def test_cli_writes_figures_and_refuses_incomplete_bags(tmp_path, capsys):
     assert main(['report', good, bad, '--out', str(tmp_path / 'out2')]) == 2
     err = capsys.readouterr().err
     assert topics['theta_true'] in err and 'lacks topics' in err
+
+
+def test_report_refuses_a_truncated_bag_unless_asked_to_recover(tmp_path, capsys):
+    """A killed recording (no summary, no metadata.yaml) is refused; --recover reports it."""
+    record = offline_record('known', 0.2)
+    bag = Path(write_graph_bag(tmp_path, record, name='cut'))
+    mcap_file = bag / 'cut_0.mcap'
+    data = mcap_file.read_bytes()
+    mcap_file.write_bytes(data[:int(len(data) * 0.9)])
+    (bag / 'metadata.yaml').unlink()
+    assert main(['report', str(bag), '--out', str(tmp_path / 'no'), '--no-plots']) == 2
+    assert 'recover' in capsys.readouterr().err
+    assert main(['report', str(bag), '--recover', '--out', str(tmp_path / 'yes'),
+                 '--no-plots']) == 0
+    assert (bag / 'metadata.yaml').exists() and (bag / 'cut_0.mcap.truncated').exists()
+    metrics = json.loads((tmp_path / 'yes' / 'metrics.json').read_text())
+    assert list(metrics) == ['cut']

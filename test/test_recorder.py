@@ -19,6 +19,7 @@ from test_bag_writer import graph_message, GRAPH_TOPICS, normalise, plain, reade
 import yaml
 
 from alqg_ros.bag import recover
+from alqg_ros.bag.schemas import MessageDefinitions
 from alqg_ros.ros.qos import qos, TOPICS
 from alqg_ros.ros.recorder_node import RecorderNode
 
@@ -103,7 +104,10 @@ def test_in_process_recorder_keeps_every_message_and_readers_agree(tmp_path, typ
         assert by_topic(pairs) == expected, label
     with open(bag / 'run_0.mcap', 'rb') as stream:
         summary = make_reader(stream).get_summary()
+    definitions = MessageDefinitions()
     for channel in summary.channels.values():
+        type_name = summary.schemas[channel.schema_id].name
+        assert channel.metadata['topic_type_hash'] == definitions.type_hash(type_name)
         offered = yaml.safe_load(channel.metadata['offered_qos_profiles'])
         assert len(offered) == 1 and offered[0]['reliability'] == 'reliable'
         latched = channel.topic in ('/clock', '/alqg/reference')

@@ -104,10 +104,16 @@ def bag_topics(bag: str) -> Dict[str, str]:
         Topic name -> ``pkg/msg/Type``.
 
     """
-    with open(find_storage_file(bag), 'rb') as stream:
-        summary = make_reader(stream).get_summary()
+    path = find_storage_file(bag)
+    hint = ('(recorder killed before it finished?) recover it with alqg report --recover or '
+            'alqg_ros.bag.recover()')
+    try:
+        with open(path, 'rb') as stream:
+            summary = make_reader(stream).get_summary()
+    except Exception as error:  # noqa: B902 - mcap raises several types on a damaged file
+        raise BagFormatError(f'{path!r} has no readable MCAP summary ({error}); {hint}') from None
     if summary is None:
-        raise BagFormatError(f'{bag!r} has no MCAP summary; run alqg_ros.bag.recover on it')
+        raise BagFormatError(f'{path!r} has no MCAP summary; {hint}')
     return {ch.topic: summary.schemas[ch.schema_id].name for ch in summary.channels.values()}
 
 

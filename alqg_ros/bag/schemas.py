@@ -432,11 +432,12 @@ def cdr_content_length(data: bytes, type_name: str, definitions: MessageDefiniti
     """
     Return the number of bytes of ``data`` that hold the CDR encoding of one message.
 
-    Serializers may append alignment padding after the last field (rclpy's
-    ``serialize_message`` appends up to 7 bytes); readers such as ``rosbags`` refuse more than
-    3. The content ends where the last field ends, counted from the 4-byte encapsulation header
-    with XCDR1 alignment (each primitive aligned to its size, measured from the end of the
-    header). The field layout of each type is compiled once into a flat list of operations.
+    Serializers may append bytes after the last field (rclpy's ``serialize_message``
+    appends alignment padding and, seen in tests, up to 12 bytes of a reused buffer); readers
+    such as ``rosbags`` refuse more than 3. The content ends where the last field ends,
+    counted from the 4-byte encapsulation header with XCDR1 alignment (each primitive aligned
+    to its size, measured from the end of the header). The field layout of each type is
+    compiled once into a flat list of operations.
 
     Parameters
     ----------

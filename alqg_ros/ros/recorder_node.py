@@ -123,6 +123,29 @@ def request_qos(offered: Sequence[QoSProfile], history: str, depth: int) -> QoSP
                     else DurabilityPolicy.VOLATILE))
 
 
+def endpoint_type_hash(infos) -> Optional[str]:
+    """
+    Return the RIHS01 hash the publishers announce, or None (then the .json one is used).
+
+    Parameters
+    ----------
+    infos : sequence of rclpy.topic_endpoint_info.TopicEndpointInfo
+        Publishers of a topic.
+
+    Returns
+    -------
+    str or None
+        ``RIHS01_<hex>`` of the first publisher with a valid version-1 hash.
+
+    """
+    for info in infos:
+        digest = getattr(info, 'topic_type_hash', None)
+        value = getattr(digest, 'value', None)
+        if getattr(digest, 'version', 0) == 1 and value and any(value):
+            return 'RIHS01_' + bytes(value).hex()
+    return None
+
+
 def message_class(type_name: str):
     """
     Import the Python class of ``pkg/msg/Type``.
@@ -333,7 +356,8 @@ class RecorderNode(Node):
             try:
                 cls = message_class(type_name)
                 self.writer.add_topic(topic, type_name,
-                                      [qos_profile_from_rclpy(p) for p in offered])
+                                      [qos_profile_from_rclpy(p) for p in offered],
+                                      type_hash=endpoint_type_hash(infos))
             except (ImportError, AttributeError, ValueError, BagError) as error:
                 self._skipped[topic] = str(error)
                 self.get_logger().warning(f'not recording {topic} ({type_name}): {error}')
