@@ -456,6 +456,9 @@ A4, B4 = system_matrices([0.1, 2 * math.pi, 2 * math.pi])
     ((A4, B4, Q_LQR, np.diag([1.0, 0.0])), ParameterError, 'R must be positive definite'),
     ((A4, B4, Q_LQR, np.diag([1.0, -1.0])), ParameterError, 'R must be positive definite'),
     (('A', B4, Q_LQR, R_LQR), InputTypeError, 'A must be a 2-D array of numbers'),
+    ((np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((0, 0)), np.eye(1)), ShapeError,
+     r'A must not be empty, got shape \(0, 0\)'),
+    ((A4, np.zeros((4, 0)), Q_LQR, R_LQR), ShapeError, r'B must not be empty, got shape \(4, 0\)'),
 ])
 def test_bad_inputs_raise_clear_errors(args, error, pattern):
     with pytest.raises(error, match=pattern):

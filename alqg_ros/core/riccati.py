@@ -105,6 +105,8 @@ def _matrix(value: ArrayLike, name: str, rows: Optional[int] = None,
         expected = (rows if rows is not None else '*', cols if cols is not None else '*')
         raise ShapeError(
             f'{name} must have shape ({expected[0]}, {expected[1]}), got shape {array.shape}')
+    if 0 in array.shape:
+        raise ShapeError(f'{name} must not be empty, got shape {array.shape}')
     flat = array.ravel()
     # One dot product is cheaper than isfinite().all(); it is not finite when an entry is
     # NaN or infinite (or when squares overflow, which the exact test then clears).
