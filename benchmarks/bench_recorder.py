@@ -115,9 +115,13 @@ def run_graph(scenario, record: Optional[str] = None, out_dir: Optional[str] = N
     ----------
     scenario : alqg_ros.core.scenario.Scenario
         What to run.
-    record : {None, 'process', 'process-single', 'inprocess'}
+    record : {None, 'process', 'process-single', 'process-offload', 'inprocess',
+              'inprocess-offload', 'tap', 'tap-sync'}
         No recorder, the recorder executable (EventsExecutor; or SingleThreadedExecutor with
-        message info), or a RecorderNode in the graph's executor.
+        message info), a RecorderNode in the graph's executor subscribing like any node, or a
+        RecorderNode recording the graph's publishers directly
+        (:meth:`RecorderNode.attach_publishers`, writing on a background thread or inline);
+        ``-offload``: the bag is written by a helper process (``offload_writer``).
     out_dir : str, optional
         Where the bag goes (required when recording).
     bag_name : str
@@ -153,15 +157,20 @@ def run_graph(scenario, record: Optional[str] = None, out_dir: Optional[str] = N
             executor.add_node(node)
         topics = sorted(published)
         recorder = None
-        if record == 'inprocess':
-            recorder = RecorderNode(out_dir, bag_name, context=context, message_info=False)
+        if record in ('inprocess', 'inprocess-offload', 'tap', 'tap-sync'):
+            recorder = RecorderNode(out_dir, bag_name, context=context, message_info=False,
+                                    offload_writer=record == 'inprocess-offload')
             nodes.append(recorder)
             executor.add_node(recorder)
+            if record.startswith('tap'):
+                recorder.attach_publishers(nodes[:3], background=record == 'tap')
             _spin_until(executor, lambda: recorder.is_recording(topics), 30.0,
                         'the recorder to subscribe')
-        elif record in ('process', 'process-single'):
+        elif record in ('process', 'process-single', 'process-offload'):
             extra = (('executor:=single', 'message_info:=true') if record == 'process-single'
                      else ('executor:=events', 'message_info:=false'))
+            if record == 'process-offload':
+                extra += ('offload_writer:=true',)
             proc = start_recorder_process(domain, out_dir, bag_name, *extra)
 
             def recorder_seen() -> bool:
@@ -260,7 +269,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('--scenario', default='known')
     parser.add_argument('--duration', type=float, default=2.0, help='seconds of sim time')
     parser.add_argument('--repeats', type=int, default=2)
-    parser.add_argument('--modes', default='none,process,process-single,inprocess')
+    parser.add_argument('--modes', default='none,process,inprocess,inprocess-offload')
     args = parser.parse_args(argv)
     from alqg_ros.experiments.scenario_file import load_scenario
     scenario = dataclasses.replace(load_scenario(args.scenario), duration=args.duration)

@@ -17,7 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'benchmarks'))
 run_graph = importlib.import_module('bench_recorder').run_graph
 
 
-@pytest.mark.parametrize('mode', ['inprocess', 'process'])
+@pytest.mark.parametrize('mode', ['inprocess', 'process', 'inprocess-offload'])
 def test_lockstep_graph_loses_nothing_and_bag_equals_offline_run(tmp_path, mode):
     """Counts per topic match what the nodes published; the bag's record equals run_offline."""
     scenario = dataclasses.replace(load_scenario('uncertain'), duration=0.2)

@@ -23,9 +23,11 @@ directory) is logged and the process exits with status 1.
 """
 
 import importlib
+import queue
 import re
 import signal
 import sys
+import threading
 import time
 from typing import Dict, List, Optional, Sequence
 
@@ -38,6 +40,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from alqg_ros.bag.errors import BagError, BagWriteError
 from alqg_ros.bag.metadata import DURATION_INFINITE_NS, QosProfile
+from alqg_ros.bag.offload import OffloadedBagWriter
 from alqg_ros.bag.writer import BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZE
 from alqg_ros.core.errors import ParameterError
 
@@ -208,7 +211,8 @@ class RecorderNode(Node):
     def __init__(self, output_dir: Optional[str] = None, bag_name: Optional[str] = None,
                  topics: Optional[Sequence[str]] = None, topic_regex: Optional[str] = None,
                  compression: Optional[str] = None, message_info: Optional[bool] = None,
-                 node_name: str = 'recorder', **node_kwargs) -> None:
+                 offload_writer: Optional[bool] = None, node_name: str = 'recorder',
+                 **node_kwargs) -> None:
         """Declare the parameters, create the bag and start discovering topics."""
         overrides = list(node_kwargs.pop('parameter_overrides', []))
         given = {'output_dir': output_dir, 'bag_name': bag_name, 'topic_regex': topic_regex,
@@ -216,6 +220,9 @@ class RecorderNode(Node):
         for key, value in given.items():
             if value is not None:
                 overrides.append(Parameter(key, Parameter.Type.STRING, value))
+        if offload_writer is not None:
+            overrides.append(Parameter('offload_writer', Parameter.Type.BOOL,
+                                       bool(offload_writer)))
         if message_info is not None:
             overrides.append(Parameter('message_info', Parameter.Type.BOOL, bool(message_info)))
         if topics is not None:
@@ -246,6 +253,9 @@ class RecorderNode(Node):
         declare('custom_data', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
             description='key=value entries for metadata.yaml custom_data (e.g. alqg.dt=0.001, '
                         'alqg.scenario=NAME, read by alqg report)'))
+        declare('offload_writer', False, ParameterDescriptor(
+            description='write the bag in a helper process; the recording thread only queues '
+                        'bytes (alqg_ros.bag.offload)'))
         declare('executor', 'events', ParameterDescriptor(
             description='events (rclpy EventsExecutor, the faster; needs message_info:=false) '
                         'or single (SingleThreadedExecutor)'))
@@ -295,13 +305,17 @@ class RecorderNode(Node):
             if not sep or not key:
                 raise ParameterError(f'custom_data entries must be key=value, got {entry!r}')
             custom_data[key] = text
-        self.writer = BagWriter(out_dir, value('bag_name').value, compression=self._compression,
-                                custom_data=custom_data,
-                                chunk_size=int(value('chunk_size').value),
-                                flush_interval=float(value('flush_interval').value),
-                                fsync=bool(value('fsync').value))
+        writer_class = OffloadedBagWriter if value('offload_writer').value else BagWriter
+        self.writer = writer_class(out_dir, value('bag_name').value,
+                                   compression=self._compression, custom_data=custom_data,
+                                   chunk_size=int(value('chunk_size').value),
+                                   flush_interval=float(value('flush_interval').value),
+                                   fsync=bool(value('fsync').value))
         self.bag_dir = self.writer.bag_dir
         self._recorded: Dict[str, object] = {}
+        self._tapped: Dict[str, list] = {}
+        self._queue: Optional[queue.SimpleQueue] = None
+        self._thread: Optional[threading.Thread] = None
         self._skipped: Dict[str, str] = {}
         self.received = 0
         self.error: Optional[BaseException] = None
@@ -343,7 +357,8 @@ class RecorderNode(Node):
         if self.error is not None:
             return
         for topic, types in self.get_topic_names_and_types():
-            if topic in self._recorded or topic in self._skipped or not self.wants(topic):
+            if (topic in self._recorded or topic in self._tapped or topic in self._skipped
+                    or not self.wants(topic)):
                 continue
             if len(types) != 1:
                 continue  # rosbag2 also waits until a topic has one type
@@ -396,6 +411,93 @@ class RecorderNode(Node):
         """Topics this node subscribes to (and records)."""
         return list(self._recorded)
 
+    def attach_publishers(self, nodes: Sequence[Node], background: bool = True) -> List[str]:
+        """
+        Record what the publishers of in-process ``nodes`` publish, without a DDS round trip.
+
+        Each selected publisher's ``publish`` is wrapped: the message is serialized at once
+        (``rclpy.serialization.serialize_message``) and handed to the bag, on a background
+        thread when ``background`` is true (the publishing thread then only pays for the
+        serialization and a queue put). The topic's offered QoS is the publisher's own profile
+        (or the one discovery reported, if the topic was subscribed before and had no message
+        yet: that subscription is then replaced by the tap).
+        ``log_time`` = ``publish_time`` = the time of the ``publish`` call. Topics recorded
+        this way are not subscribed as well. Call it before the nodes publish; call
+        :meth:`close` after they are done.
+
+        Parameters
+        ----------
+        nodes : sequence of rclpy.node.Node
+            Nodes in this process whose publishers should be recorded.
+        background : bool
+            Write on a background thread.
+
+        Returns
+        -------
+        list of str
+            The topics now recorded from publishers.
+
+        """
+        from rclpy.serialization import serialize_message
+        if background and self._thread is None:
+            self._queue = queue.SimpleQueue()
+            self._thread = threading.Thread(target=self._drain_queue, name='recorder-writer',
+                                            daemon=True)
+            self._thread.start()
+        put = self._queue.put if background else None
+        added = []
+        for node in nodes:
+            for pub in node.publishers:
+                topic = pub.topic_name
+                if not self.wants(topic) or any(
+                        pub is tapped for tapped, _ in self._tapped.get(topic, [])):
+                    continue
+                if topic in self._recorded:
+                    if self.writer.message_count(topic):
+                        self.get_logger().warning(f'{topic} already has messages; not tapped')
+                        continue
+                    self.destroy_subscription(self._recorded.pop(topic))
+                cls = pub.msg_type
+                type_name = f'{cls.__module__.split(".")[0]}/msg/{cls.__name__}'
+                if topic not in self._tapped:
+                    self.writer.add_topic(topic, type_name,
+                                          [qos_profile_from_rclpy(pub.qos_profile)])
+                original = pub.publish
+
+                def publish(msg, _original=original, _topic=topic):
+                    data = serialize_message(msg)
+                    now = time.time_ns()
+                    if put is not None:
+                        put((_topic, data, now))
+                    else:
+                        self._write_tapped(_topic, data, now)
+                    return _original(msg)
+
+                pub.publish = publish
+                self._tapped.setdefault(topic, []).append((pub, original))
+                if topic not in added:
+                    added.append(topic)
+        return added
+
+    def _write_tapped(self, topic: str, data: bytes, now: int) -> None:
+        if self.error is not None:
+            return
+        try:
+            self.writer.write(topic, data, now, now, 0)
+        except BagError as error:
+            self.error = error
+            self.get_logger().error(f'recording stopped: {error}')
+            return
+        self.received += 1
+
+    def _drain_queue(self) -> None:
+        get = self._queue.get
+        while True:
+            item = get()
+            if item is None:
+                return
+            self._write_tapped(*item)
+
     def is_recording(self, topics: Sequence[str]) -> bool:
         """
         Return whether every one of ``topics`` is subscribed (for a start-up handshake).
@@ -411,7 +513,7 @@ class RecorderNode(Node):
             True when all are recorded.
 
         """
-        return all(t in self._recorded for t in topics)
+        return all(t in self._recorded or t in self._tapped for t in topics)
 
     # -- shutdown --------------------------------------------------------------------------
     def take_pending(self) -> int:
@@ -459,6 +561,13 @@ class RecorderNode(Node):
             self.destroy_timer(self._discovery_timer)
             self._discovery_timer = None
         self.take_pending()
+        for taps in self._tapped.values():
+            for pub, original in taps:
+                pub.publish = original
+        if self._thread is not None:
+            self._queue.put(None)
+            self._thread.join()
+            self._thread = None
         for sub in self._recorded.values():
             if sub is not None:
                 self.destroy_subscription(sub)

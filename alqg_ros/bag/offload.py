@@ -1,0 +1,319 @@
+"""
+A :class:`BagWriter` that runs in a helper process, so the recording thread only queues bytes.
+
+Writing one message with :class:`alqg_ros.bag.writer.BagWriter` costs about 8 us of Python
+(CDR trim, MCAP record, index, statistics); at ten messages per control step that is a large
+share of a 1 kHz lockstep loop when the recorder shares the graph's thread and GIL.
+:class:`OffloadedBagWriter` keeps the same interface but only packs each message into a
+buffer (about 1 us) that is sent in batches through a pipe to a child process (started with
+``spawn``, never ``fork``: the parent has DDS threads) which owns the real ``BagWriter``.
+
+Batches are sent when they exceed ``batch_bytes`` and on :meth:`maybe_flush` (called by the
+recorder's timer), so at most one timer period of messages is only in the parent's memory. If
+the parent dies (even by SIGKILL) the child sees the pipe close and *finishes* the bag with
+everything it received (summary, metadata.yaml). A write error in the child (disk full ...)
+comes back through a second pipe and is raised by the next :meth:`write` or :meth:`close` as
+:class:`BagWriteError`.
+"""
+
+import multiprocessing
+import os
+import pickle
+import struct
+from typing import Dict, Optional, Sequence
+
+from alqg_ros.bag.errors import BagError, BagWriteError
+from alqg_ros.bag.metadata import QosProfile
+from alqg_ros.bag.schemas import MessageDefinitions
+from alqg_ros.bag.writer import BagWriter, storage_file_name
+
+_FRAME = struct.Struct('<HqqII')  # channel index, log time, publish time, sequence, length
+_MESSAGES, _TOPIC, _FLUSH, _CUSTOM, _CLOSE = b'M', b'T', b'F', b'C', b'X'
+
+
+def _child(conn, results, output_dir: str, bag_name: str, options: dict) -> None:
+    """Run the real writer until the parent closes (or dies)."""
+    writer = None
+    topics = []
+    try:
+        writer = BagWriter(output_dir, bag_name, **options)
+        results.send(('ready', None))
+        while True:
+            try:
+                packet = conn.recv_bytes()
+            except (EOFError, OSError):
+                break  # the parent is gone: finish what we have
+            tag, body = packet[:1], memoryview(packet)[1:]
+            if tag == _MESSAGES:
+                pos, end = 0, len(body)
+                while pos < end:
+                    index, log_time, publish, sequence, size = _FRAME.unpack_from(body, pos)
+                    pos += _FRAME.size
+                    writer.write(topics[index], bytes(body[pos:pos + size]), log_time, publish,
+                                 sequence)
+                    pos += size
+            elif tag == _TOPIC:
+                topic, type_name, profiles, digest, text = pickle.loads(body)
+                writer.add_topic(topic, type_name, profiles, type_hash=digest, definition=text)
+                topics.append(topic)
+            elif tag == _FLUSH:
+                writer.maybe_flush()
+            elif tag == _CUSTOM:
+                writer.set_custom_data(*pickle.loads(body))
+            elif tag == _CLOSE:
+                results.send(('closed', writer.close()))
+                return
+        writer.close()
+    except BaseException as error:  # noqa: B902 - every failure must reach the parent
+        kind = 'write_error' if isinstance(error, OSError) else 'error'
+        try:
+            results.send((kind, f'{type(error).__name__}: {error}'))
+        except (OSError, EOFError):
+            pass
+
+
+class OffloadedBagWriter:
+    """
+    Same use as :class:`BagWriter` (``add_topic``, ``write``, ``close`` ...), writing in a child.
+
+    Parameters
+    ----------
+    output_dir, bag_name : str
+        Where the bag goes.
+    batch_bytes : int
+        Buffered bytes after which a batch is sent to the child.
+    start_timeout : float
+        Seconds to wait for the child to create the bag.
+    **options
+        Passed to :class:`BagWriter` in the child (``compression``, ``chunk_size`` ...).
+
+    Raises
+    ------
+    BagWriteError
+        If the child cannot create the bag (the child's message is included).
+
+    """
+
+    def __init__(self, output_dir: str, bag_name: str, batch_bytes: int = 256 * 1024,
+                 start_timeout: float = 60.0, **options) -> None:
+        """Start the child process and wait until it has created the bag."""
+        self.bag_dir = os.path.join(output_dir, bag_name)
+        self.storage_file = storage_file_name(bag_name)
+        self.path = os.path.join(self.bag_dir, self.storage_file)
+        self.failed: Optional[str] = None
+        self._definitions = options.pop('definitions', None) or MessageDefinitions()
+        self._batch_bytes = int(batch_bytes)
+        self._buffer = bytearray(_MESSAGES)
+        self._index: Dict[str, int] = {}
+        self._types: Dict[str, str] = {}
+        self._counts: Dict[str, int] = {}
+        self._closed = False
+        self._info: Optional[dict] = None
+        context = multiprocessing.get_context('spawn')
+        reader, self._conn = context.Pipe(duplex=False)
+        self._results, sender = context.Pipe(duplex=False)
+        self._process = context.Process(
+            target=_child, args=(reader, sender, output_dir, bag_name, options),
+            name=f'bag-writer-{bag_name}', daemon=True)
+        self._process.start()
+        reader.close()
+        sender.close()
+        if not self._results.poll(start_timeout):
+            self._process.kill()
+            raise BagWriteError(f'bag writer process for {self.path!r} did not start')
+        kind, detail = self._results.recv()
+        if kind != 'ready':
+            self._process.join(5)
+            raise BagWriteError(f'cannot create bag {self.bag_dir!r}: {detail}')
+
+    def _check(self) -> None:
+        if self.failed is None and self._results.poll():
+            kind, detail = self._results.recv()
+            if kind in ('write_error', 'error'):
+                self.failed = detail
+        if self.failed is not None:
+            raise BagWriteError(f'bag {self.path!r} failed in the writer process: {self.failed}')
+        if self._closed:
+            raise BagError(f'bag {self.path!r} is closed')
+
+    def _send(self, tag: bytes, body: bytes = b'') -> None:
+        try:
+            self._conn.send_bytes(tag + body)
+        except OSError as error:
+            self.failed = self.failed or f'writer process gone ({error})'
+            self._check()
+
+    def _send_batch(self) -> None:
+        if len(self._buffer) > 1:
+            data, self._buffer = bytes(self._buffer), bytearray(_MESSAGES)
+            self._send(b'', data)
+
+    def add_topic(self, topic: str, type_name: str,
+                  offered_qos_profiles: Sequence[QosProfile] = (),
+                  type_hash: Optional[str] = None, definition: Optional[str] = None) -> int:
+        """
+        Register a topic (the schema text and hash are resolved here, so errors are immediate).
+
+        Parameters
+        ----------
+        topic, type_name : str
+            Topic and ``pkg/msg/Type``.
+        offered_qos_profiles : sequence of QosProfile
+            Offered profiles.
+        type_hash, definition : str, optional
+            As for :meth:`BagWriter.add_topic`.
+
+        Returns
+        -------
+        int
+            Index of the topic in this writer.
+
+        """
+        self._check()
+        if topic in self._index:
+            return self._index[topic]
+        text = definition if definition is not None else self._definitions.full_text(type_name)
+        digest = type_hash if type_hash is not None else self._definitions.type_hash(type_name)
+        self._send_batch()
+        self._send(_TOPIC, pickle.dumps((topic, type_name, list(offered_qos_profiles), digest,
+                                         text)))
+        self._index[topic] = len(self._index)
+        self._types[topic] = type_name
+        self._counts[topic] = 0
+        return self._index[topic]
+
+    @property
+    def topics(self):
+        """Names of the registered topics."""
+        return list(self._index)
+
+    def message_count(self, topic: Optional[str] = None) -> int:
+        """
+        Return the number of messages handed over (on one topic, or in all).
+
+        Parameters
+        ----------
+        topic : str, optional
+            Topic name.
+
+        Returns
+        -------
+        int
+            The count.
+
+        """
+        if topic is not None:
+            return self._counts.get(topic, 0)
+        return sum(self._counts.values())
+
+    def write(self, topic: str, data: bytes, log_time: int, publish_time: Optional[int] = None,
+              sequence: int = 0) -> None:
+        """
+        Queue one message for the writer process.
+
+        Parameters
+        ----------
+        topic : str
+            A registered topic.
+        data : bytes
+            CDR bytes.
+        log_time, publish_time : int
+            Times in ns (``publish_time`` defaults to ``log_time``).
+        sequence : int
+            Publisher sequence number.
+
+        Raises
+        ------
+        BagWriteError
+            If the writer process reported an error.
+
+        """
+        if self.failed is not None or self._closed:
+            self._check()
+        index = self._index.get(topic)
+        if index is None:
+            from alqg_ros.bag.errors import BagFormatError
+            raise BagFormatError(f'topic {topic!r} is not registered; call add_topic first')
+        buffer = self._buffer
+        buffer += _FRAME.pack(index, log_time, log_time if publish_time is None else publish_time,
+                              sequence & 0xFFFFFFFF, len(data))
+        buffer += data
+        self._counts[topic] += 1
+        if len(buffer) >= self._batch_bytes:
+            self._send_batch()
+            self._check()
+
+    def maybe_flush(self) -> bool:
+        """
+        Send the buffered messages and let the child close a chunk that is open too long.
+
+        Returns
+        -------
+        bool
+            Always True (the child decides about the chunk).
+
+        """
+        self._check()
+        self._send_batch()
+        self._send(_FLUSH)
+        return True
+
+    def flush(self) -> None:
+        """Send the buffered messages to the child."""
+        self.maybe_flush()
+
+    def set_custom_data(self, key: str, value: str) -> None:
+        """
+        Set one ``custom_data`` entry of metadata.yaml.
+
+        Parameters
+        ----------
+        key, value : str
+            Entry.
+
+        """
+        self._check()
+        self._send(_CUSTOM, pickle.dumps((key, value)))
+
+    def close(self, timeout: float = 120.0) -> dict:
+        """
+        Send what is buffered, let the child finish the bag, and wait for it.
+
+        Parameters
+        ----------
+        timeout : float
+            Seconds to wait for the child.
+
+        Returns
+        -------
+        dict
+            The ``rosbag2_bagfile_information`` mapping written.
+
+        Raises
+        ------
+        BagWriteError
+            If the child reported an error or did not finish in time.
+
+        """
+        if self._closed:
+            return self._info
+        self._check()
+        self._send_batch()
+        self._send(_CLOSE)
+        self._closed = True
+        if not self._results.poll(timeout):
+            self._process.kill()
+            raise BagWriteError(f'bag writer process for {self.path!r} did not finish')
+        kind, detail = self._results.recv()
+        self._process.join(10)
+        self._conn.close()
+        if kind != 'closed':
+            self.failed = detail
+            raise BagWriteError(f'bag {self.path!r} failed in the writer process: {detail}')
+        self._info = detail
+        return detail
+
+    @property
+    def closed(self) -> bool:
+        """Whether :meth:`close` has finished the bag."""
+        return self._closed
