@@ -260,3 +260,24 @@ def test_close_right_after_the_last_publish_keeps_every_message(tmp_path):
         info = recorder.close()
     assert before < 1000  # the executor had not dispatched them all
     assert info['message_count'] == sum(len(v) for v in sent.values()) == 1000
+
+
+@pytest.mark.parametrize('background', [True, False])
+def test_attached_publishers_are_recorded_without_subscriptions(tmp_path, typestore,
+                                                                background):
+    """attach_publishers: every publish is in the bag, decoded equal, no DDS subscription."""
+    with ros_graph('events') as graph:
+        source = graph.add(rclpy.create_node('scripted', context=graph.context))
+        pubs = publishers_for(source)
+        recorder = graph.add(RecorderNode(str(tmp_path), 'tap', context=graph.context))
+        graph.spin_for_steps(3)
+        tapped = recorder.attach_publishers([source], background=background)
+        assert sorted(tapped) == sorted(GRAPH_TOPICS)
+        assert recorder.subscribed_topics == []
+        assert graph.spin_until(
+            lambda: all(p.get_subscription_count() == 0 for p in pubs.values()), 20.0)
+        sent = publish_steps(graph, pubs, 100)
+        info = recorder.close()
+    assert info['message_count'] == 100 * len(GRAPH_TOPICS)
+    for label, pairs in readers_decode(Path(recorder.bag_dir), typestore).items():
+        assert by_topic(pairs) == expected_plain(sent), label
