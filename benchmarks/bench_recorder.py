@@ -169,8 +169,7 @@ def run_graph(scenario, record: Optional[str] = None, out_dir: Optional[str] = N
         elif record in ('process', 'process-single', 'process-offload'):
             extra = (('executor:=single', 'message_info:=true') if record == 'process-single'
                      else ('executor:=events', 'message_info:=false'))
-            if record == 'process-offload':
-                extra += ('offload_writer:=true',)
+            extra += (f'offload_writer:={str(record == "process-offload").lower()}',)
             proc = start_recorder_process(domain, out_dir, bag_name, *extra)
 
             def recorder_seen() -> bool:

@@ -204,13 +204,20 @@ def count_readable(path):
     return count
 
 
+@pytest.mark.parametrize('offload', [False, True])
 def test_sigkill_loses_at_most_the_open_chunk_and_recover_restores_the_rest(
-        tmp_path, typestore):
-    """After SIGKILL the flushed chunks are readable; recover() rebuilds a complete bag."""
+        tmp_path, typestore, offload):
+    """
+    SIGKILL of the recorder process.
+
+    Without the writer helper the flushed chunks are readable and recover() rebuilds a
+    complete bag; with it (the default) the orphaned helper finishes the bag by itself.
+    """
     steps = 200
     total = steps * len(GRAPH_TOPICS)
     with ros_graph('single') as graph:
-        proc = recorder_process(graph.domain_id, tmp_path, 'kill', 'flush_interval:=0.2')
+        proc = recorder_process(graph.domain_id, tmp_path, 'kill', 'flush_interval:=0.2',
+                                f'offload_writer:={str(offload).lower()}')
         try:
             sent = run_against_process(graph, proc, steps)
             path = tmp_path / 'kill' / 'kill_0.mcap'
@@ -227,9 +234,16 @@ def test_sigkill_loses_at_most_the_open_chunk_and_recover_restores_the_rest(
     assert proc.returncode == -signal.SIGKILL
     assert readable == total  # the recorder's timer closed the quiet chunk
     bag = tmp_path / 'kill'
-    assert not (bag / 'metadata.yaml').exists()
-    report = recover(str(bag))
-    assert report['messages'] == total
+    if offload:
+        deadline = time.monotonic() + 60
+        while not (bag / 'metadata.yaml').exists() and time.monotonic() < deadline:
+            time.sleep(0.05)  # poll interval: the orphaned helper finishes on its own
+        info = yaml.safe_load((bag / 'metadata.yaml').read_text())
+        assert info['rosbag2_bagfile_information']['message_count'] == total
+    else:
+        assert not (bag / 'metadata.yaml').exists()
+        report = recover(str(bag))
+        assert report['messages'] == total
     for label, pairs in readers_decode(bag, typestore).items():
         assert by_topic(pairs) == expected_plain(sent), label
 

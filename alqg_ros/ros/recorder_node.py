@@ -253,7 +253,7 @@ class RecorderNode(Node):
         declare('custom_data', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
             description='key=value entries for metadata.yaml custom_data (e.g. alqg.dt=0.001, '
                         'alqg.scenario=NAME, read by alqg report)'))
-        declare('offload_writer', False, ParameterDescriptor(
+        declare('offload_writer', True, ParameterDescriptor(
             description='write the bag in a helper process; the recording thread only queues '
                         'bytes (alqg_ros.bag.offload)'))
         declare('executor', 'events', ParameterDescriptor(
