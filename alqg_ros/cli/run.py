@@ -317,6 +317,7 @@ def effective_parameters(scenario: Any, mode: str, user_file: Optional[str]
     from alqg_ros.ros.parameters import read_params_file, scenario_parameters
     generated = scenario_parameters(scenario)
     generated['plant']['mode'] = mode
+    generated['controller']['mode'] = mode
     effective = {node: dict(values) for node, values in generated.items()}
     if user_file:
         for node, values in read_params_file(user_file).items():
@@ -447,8 +448,10 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
         report_every = max(1, n_steps // 10)
         last_report = {'k': 0}
 
+        realtime = args.mode == 'realtime'
+
         def progress() -> bool:
-            done = monitor.progress()
+            done = len(monitor.series['y']) if realtime else monitor.progress()
             if done > 0 and started['t'] is None:
                 started['t'] = time.monotonic()
             if done - last_report['k'] >= report_every:
@@ -456,6 +459,11 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
                 print(f'{scenario.name}: {done}/{n_steps} steps', file=stream, flush=True)
             if plant is not None and plant.failed:
                 raise RunFailed(f'node plant: {plant.failed}')
+            if realtime:
+                plant_done = plant.done if plant is not None else any(
+                    c.name == 'plant' and c.poll() == 0 for c in children)
+                return plant_done and monitor.is_complete_for_hold(n_steps) and (
+                    _settled(monitor))
             return monitor.is_complete(n_steps)
 
         _wait(executor, progress, deadline, children, stop_flag, 'running',
@@ -482,7 +490,7 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
                 'n_steps': n_steps, 'runner': f'ros-{args.mode}',
                 'riccati_fallbacks': _as_int(info['final_params'].get('riccati_fallbacks')),
                 'riccati_failures': _as_int(info['final_params'].get('riccati_failures'))}
-        record = monitor.build_record(n_steps, meta=meta)
+        record = monitor.build_record(n_steps, meta=meta, hold=realtime)
         if recording:
             info['bag'] = str(record_dir / bag_name)
         return record, info
@@ -506,6 +514,17 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
             rclpy.shutdown(context=context)
         if failures:
             print('alqg run: ' + '; '.join(failures), file=stream)
+
+
+def _settled(monitor: Any, quiet: float = 0.2) -> bool:
+    """Return True once the monitor received nothing new for ``quiet`` s (realtime end)."""
+    count = sum(len(s) for s in monitor.series.values())
+    now = time.monotonic()
+    state = monitor.__dict__.setdefault('_settle', {'count': -1, 'since': now})
+    if count != state['count']:
+        state.update(count=count, since=now)
+        return False
+    return now - state['since'] >= quiet
 
 
 def _as_int(text: Optional[str]) -> Optional[int]:

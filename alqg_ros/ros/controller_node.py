@@ -38,7 +38,7 @@ from alqg_ros.ros import conversions
 from alqg_ros.ros.node_common import run_node, ThrottledLog, use_sim_time_by_default
 from alqg_ros.ros.parameters import (adapter_config, controller_config,
                                      CONTROLLER_PARAMETERS, declare_node_parameters)
-from alqg_ros.ros.qos import qos, topic
+from alqg_ros.ros.qos import data_qos, qos, topic
 
 #: Name of the status in ``alqg/params``.
 STATUS_NAME = 'alqg/controller'
@@ -87,8 +87,11 @@ class ControllerNode(Node):
         self._pub_theta = self.create_publisher(conversions.Float64MultiArray,
                                                 topic('param_estimates'),
                                                 qos('param_estimates'))
+        self._realtime = self._values['mode'] == 'realtime'
+        # realtime: depth 1, so a controller that falls behind acts on the newest measurement
         self.create_subscription(conversions.JointState, topic('joint_states'),
-                                 self._on_measurement, qos('joint_states'))
+                                 self._on_measurement,
+                                 data_qos(1) if self._realtime else qos('joint_states'))
         self.create_subscription(conversions.JointState, topic('reference'),
                                  self._on_reference, qos('reference'))
         if self._oracle:
@@ -110,7 +113,7 @@ class ControllerNode(Node):
         self.counters: Dict[str, int] = {
             'steps': 0, 'rejected_measurements': 0, 'rejected_references': 0,
             'stale_measurements': 0, 'riccati_fallbacks': 0, 'riccati_failures': 0,
-            'bound_hits': 0, 'restarts': 0}
+            'bound_hits': 0, 'restarts': 0, 'skipped_measurements': 0}
         self.last_step: Optional[ControllerStep] = None
         self._last_level: Optional[int] = None
 
@@ -214,6 +217,9 @@ class ControllerNode(Node):
 
     def _try_steps(self) -> None:
         """Run every waiting step whose set-point (and truth, for the oracle) has arrived."""
+        if self._realtime:
+            self._try_newest()
+            return
         for stamp in sorted(self._measurements):
             if stamp not in self._references:
                 return
@@ -228,6 +234,22 @@ class ControllerNode(Node):
             if self._oracle:
                 for old in [s for s in self._truth if s < stamp]:
                     del self._truth[old]
+
+    def _try_newest(self) -> None:
+        """Realtime: run the newest measurement with the newest set-point at or before it."""
+        stamp = max(self._measurements)
+        earlier = [s for s in self._references if s <= stamp]
+        if not earlier or (self._oracle and stamp not in self._truth):
+            return
+        skipped = len(self._measurements) - 1
+        self.counters['skipped_measurements'] += skipped
+        y = self._measurements.pop(stamp)
+        self._measurements.clear()
+        r = self._references[max(earlier)]
+        for old in [s for s in self._references if s < max(earlier)]:
+            del self._references[old]
+        theta_true = self._truth.pop(stamp) if self._oracle else None
+        self._step(stamp, y, r, theta_true)
 
     def _step(self, stamp: int, y: np.ndarray, r: np.ndarray,
               theta_true: Optional[np.ndarray]) -> None:

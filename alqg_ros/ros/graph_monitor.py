@@ -186,7 +186,8 @@ class GraphMonitor(Node):
         """
         return all(all(k in s for k in range(n_steps)) for s in self.series.values())
 
-    def build_record(self, n_steps: int, meta: Optional[Dict[str, object]] = None) -> RunRecord:
+    def build_record(self, n_steps: int, meta: Optional[Dict[str, object]] = None,
+                     hold: bool = False) -> RunRecord:
         """
         Build the record of steps ``0 .. n_steps-1``.
 
@@ -196,6 +197,11 @@ class GraphMonitor(Node):
             Steps of the run.
         meta : dict, optional
             Metadata of the record.
+        hold : bool
+            Fill a step missing from a series with the previous step's value (realtime runs,
+            where the controller skips measurements it is too late for and the plant holds
+            its last command); leading missing steps take the first value received. The
+            number of held samples per series goes to ``meta['held_samples']``.
 
         Returns
         -------
@@ -209,12 +215,45 @@ class GraphMonitor(Node):
 
         """
         builder = RunRecordBuilder(self._dt, capacity=n_steps)
+        held = dict.fromkeys(self.series, 0)
+        previous: Dict[str, np.ndarray] = {}
         for k in range(n_steps):
             sample = {}
             for name, series in self.series.items():
-                if k not in series:
+                if k in series:
+                    sample[name] = series[k]
+                elif hold and name in previous:
+                    sample[name] = previous[name]
+                    held[name] += 1
+                elif hold and series:
+                    # before the first sample (a controller that joined late): its first value
+                    sample[name] = series[min(series)]
+                    held[name] += 1
+                else:
                     raise ShapeError(f'step {k} of {name} never arrived '
                                      f'({len(series)} of {n_steps} steps received)')
-                sample[name] = series[k]
+                previous[name] = sample[name]
             builder.append(step_time(k, self._dt), **sample)
+        meta = dict(meta or {})
+        if hold:
+            meta['held_samples'] = held
         return builder.build(meta=meta)
+
+    def is_complete_for_hold(self, n_steps: int) -> bool:
+        """
+        Return whether a held record can be built: every plant step, a sample of every series.
+
+        Parameters
+        ----------
+        n_steps : int
+            Steps of the run.
+
+        Returns
+        -------
+        bool
+            True when the plant's series are complete and every series has a sample.
+
+        """
+        plant_side = ('y', 'x_true', 'theta_true')
+        return (all(len(s) > 0 for s in self.series.values())
+                and all(all(k in self.series[n] for k in range(n_steps)) for n in plant_side))

@@ -284,6 +284,10 @@ CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               choices=('clamp', 'back_calculation', 'none')),
     ParamSpec('anti_windup_time', 'double', 0.005, 'back-calculation time constant in s',
               0.0, 1e3, low_open=True),
+    ParamSpec('mode', 'string', 'lockstep',
+              'lockstep: one step per measurement, set-point of the same stamp; realtime: '
+              'the newest measurement only (older ones are skipped), newest set-point at or '
+              'before it', choices=('lockstep', 'realtime')),
     ParamSpec('params_period', 'integer', 10,
               'publish alqg/params every this many steps (and at once when its level '
               'changes); param_estimates is published every step', 1, 10 ** 9, dynamic=True),

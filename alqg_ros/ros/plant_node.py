@@ -218,7 +218,10 @@ class PlantNode(Node):
             if timer is not None:
                 timer.cancel()
         self.publish_status()
-        self.get_logger().info(f'run complete: {self._plant.k} steps; {self.counters}')
+        latency = self.latency_percentiles()
+        self.get_logger().info(
+            f'run complete: {self._plant.k} steps; {self.counters}; command latency p50 '
+            f'{latency["p50"] * 1e3:.3f} ms, p99 {latency["p99"] * 1e3:.3f} ms')
 
     # ----------------------------------------------------------------------------------------
     def _on_command(self, msg: conversions.Float64MultiArray) -> None:
