@@ -138,7 +138,7 @@ def recorder_process(domain_id, out_dir, name, *extra):
     for item in extra:
         cmd += ['-p', item]
     return subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+                            text=True, start_new_session=True)
 
 
 def run_against_process(graph, proc, steps):
@@ -164,7 +164,7 @@ def test_signal_finishes_the_bag_with_every_message(tmp_path, typestore, signum,
         proc = recorder_process(graph.domain_id, tmp_path, 'sig', *params)
         try:
             sent = run_against_process(graph, proc, steps)
-            proc.send_signal(signum)
+            os.killpg(proc.pid, signum)  # like Ctrl-C: the writer helper gets it too
             out, err = proc.communicate(timeout=30)
         finally:
             if proc.poll() is None:

@@ -19,6 +19,7 @@ comes back through a second pipe and is raised by the next :meth:`write` or :met
 import multiprocessing
 import os
 import pickle
+import signal
 import struct
 from typing import Dict, Optional, Sequence
 
@@ -33,6 +34,10 @@ _MESSAGES, _TOPIC, _FLUSH, _CUSTOM, _CLOSE = b'M', b'T', b'F', b'C', b'X'
 
 def _child(conn, results, output_dir: str, bag_name: str, options: dict) -> None:
     """Run the real writer until the parent closes (or dies)."""
+    # Ctrl-C in a terminal signals the whole process group: the parent decides when the bag
+    # ends (it closes the pipe, or dies), so the helper ignores SIGINT and SIGTERM.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     writer = None
     topics = []
     try:

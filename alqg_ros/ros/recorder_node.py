@@ -5,7 +5,8 @@ Run it as ``recorder --ros-args -p output_dir:=DIR -p bag_name:=NAME`` (or
 ``python -m alqg_ros.ros.recorder_node ...``). It records every topic under ``/alqg/``, plus
 ``/clock`` and ``/diagnostics`` (or a ``topics`` list and/or a ``topic_regex``), discovering
 topics as they appear by polling the graph on a timer. Subscriptions are ``raw`` (the CDR bytes
-are written as received, never deserialised) and request what rosbag2 requests: reliable if
+are written as received, never deserialised, only trailing padding beyond the content is
+dropped: docs/bags.md) and request what rosbag2 requests: reliable if
 every publisher offers reliable, transient_local if every publisher offers it (so latched
 ``/clock`` and reference samples published before discovery are still recorded), and a
 keep_all history by default so the reader queue never drops.
@@ -17,9 +18,11 @@ number, from the rclpy message info; the default ``executor:=events`` (rclpy's
 EventsExecutor, markedly cheaper per message) cannot deliver message info in rclpy 7.1, so
 there ``publish_time`` = ``log_time`` and ``sequence`` = 0 (see docs/bags.md).
 
-SIGINT and SIGTERM drain the subscriptions and finish the bag (last chunk, summary, indexes,
-``metadata.yaml``) before the process exits with status 0; a write error (disk full, unwritable
-directory) is logged and the process exits with status 1.
+By default the bag is written by a helper process (``offload_writer``) so that the callbacks
+only queue bytes. SIGINT and SIGTERM (to the recorder or its whole process group) drain the
+subscriptions and finish the bag (last chunk, summary, indexes, ``metadata.yaml``) before the
+process exits with status 0; a write error (disk full, unwritable directory) is logged and the
+process exits with status 1.
 """
 
 import importlib
