@@ -133,3 +133,13 @@ def test_array_message_copies_values_unchanged():
     values = np.array([0.1, 1.0 / 3.0, -2.5e-300])
     assert conversions.array_from_message(conversions.array_message(values), 3, 'x').tolist() \
         == values.tolist()
+
+
+def test_state_writer_reuses_one_message_and_matches_state_message():
+    writer = conversions.StateWriter()
+    first = writer(10 ** 9 + 3, [1.0, 2.0, 3.0, 4.0], [0.1, 0.2])
+    assert first == conversions.state_message(10 ** 9 + 3, [1.0, 2.0, 3.0, 4.0], [0.1, 0.2])
+    second = writer(5, [5.0, 6.0, 7.0, 8.0])
+    assert second is first
+    assert conversions.state_from_joint_state(second) == (5, pytest.approx([5.0, 6.0, 7.0, 8.0]))
+    assert list(second.position) == []

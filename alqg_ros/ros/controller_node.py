@@ -106,6 +106,7 @@ class ControllerNode(Node):
                                      topic('ground_truth_params'), self._on_truth_params,
                                      qos('ground_truth_params'))
 
+        self._write_estimate = conversions.StateWriter()
         self._measurements: Dict[int, np.ndarray] = {}
         self._references: Dict[int, np.ndarray] = {}
         self._last_stamp: Optional[int] = None
@@ -269,7 +270,7 @@ class ControllerNode(Node):
         self.counters['riccati_failures'] += int(step.riccati_failed)
         on_bound = bool(np.any(step.at_lower) or np.any(step.at_upper))
         self.counters['bound_hits'] += int(on_bound)
-        self._pub_estimate.publish(conversions.state_message(stamp, step.x_hat))
+        self._pub_estimate.publish(self._write_estimate(stamp, step.x_hat))
         self._pub_command.publish(conversions.array_message(step.u))
         self._pub_theta.publish(conversions.array_message(step.theta))
         level, diagnostics = self._diagnostics(stamp, step, on_bound)

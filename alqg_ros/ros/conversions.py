@@ -8,6 +8,7 @@ nodes catch them, count the rejection and log it. Writers copy float64 values un
 value that crosses DDS arrives bit-identical (CDR carries IEEE doubles).
 """
 
+import math
 from typing import Dict, Iterable, Optional, Sequence, Tuple
 
 from builtin_interfaces.msg import Time
@@ -101,17 +102,18 @@ def _finite_vector(values: Sequence[float], name: str, length: int,
                    limit: Optional[float] = None) -> np.ndarray:
     """Check that ``values`` holds ``length`` finite floats (below ``limit`` in size)."""
     try:
-        array = np.asarray(values, dtype=np.float64)
+        floats = [float(v) for v in values]
     except (TypeError, ValueError) as error:
         raise InputTypeError(f'{name} must hold {length} numbers, got '
                              f'{type(values).__name__}') from error
-    if array.shape != (length,):
-        raise ShapeError(f'{name} must hold {length} values, got {array.size}')
-    if not np.all(np.isfinite(array)):
-        raise NonFiniteError(f'{name} must be finite, got {array.tolist()}')
-    if limit is not None and np.any(np.abs(array) > limit):
-        raise ParameterError(f'{name} must lie within +-{limit!r}, got {array.tolist()}')
-    return array
+    if len(floats) != length:
+        raise ShapeError(f'{name} must hold {length} values, got {len(floats)}')
+    for v in floats:
+        if not math.isfinite(v):
+            raise NonFiniteError(f'{name} must be finite, got {floats}')
+        if limit is not None and abs(v) > limit:
+            raise ParameterError(f'{name} must lie within +-{limit!r}, got {floats}')
+    return np.array(floats)
 
 
 def joint_state_message(stamp_ns: int, velocity: Sequence[float],
@@ -171,6 +173,56 @@ def state_message(stamp_ns: int, x: Sequence[float],
 
     """
     return joint_state_message(stamp_ns, (x[0], x[1]), (x[2], x[3]), position)
+
+
+class StateWriter:
+    """
+    Fill and return one reusable JointState per call (publishing serialises it at once).
+
+    Building a fresh message costs about four times more than filling one; a node that
+    publishes the same topic every step keeps one writer per topic.
+
+    Parameters
+    ----------
+    frame_id : str
+        Header frame.
+
+    """
+
+    def __init__(self, frame_id: str = '') -> None:
+        """Create the message with the wheel joint names."""
+        self._msg = JointState()
+        self._msg.name = list(JOINT_NAMES)
+        self._msg.header.frame_id = frame_id
+
+    def __call__(self, stamp_ns: int, x: Sequence[float],
+                 position: Optional[Sequence[float]] = None) -> JointState:
+        """
+        Return the message holding state ``x`` at ``stamp_ns``.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            Stamp in nanoseconds (>= 0).
+        x : sequence of float, shape (4,)
+            ``[omega_r, omega_l, tau_r, tau_l]``.
+        position : sequence of float, optional
+            Wheel angles.
+
+        Returns
+        -------
+        sensor_msgs.msg.JointState
+            The (reused) message.
+
+        """
+        msg = self._msg
+        sec, nanosec = divmod(int(stamp_ns), NANOSECONDS_PER_SECOND)
+        msg.header.stamp.sec = sec
+        msg.header.stamp.nanosec = nanosec
+        msg.velocity = [float(x[0]), float(x[1])]
+        msg.effort = [float(x[2]), float(x[3])]
+        msg.position = [] if position is None else [float(p) for p in position]
+        return msg
 
 
 def _check_names(msg: JointState, name: str) -> None:

@@ -97,6 +97,8 @@ class PlantNode(Node):
         self._sub_command = self.create_subscription(
             conversions.Float64MultiArray, topic('command'), self._on_command, qos('command'))
 
+        self._write_truth = conversions.StateWriter()
+        self._write_joints = conversions.StateWriter()
         self._angles = np.zeros(2)
         self._started = False
         self._done = False
@@ -188,9 +190,9 @@ class PlantNode(Node):
         x_true = plant.true_state
         theta_true = plant.true_params()
         self._pub_clock.publish(conversions.clock_message(stamp))
-        self._pub_truth.publish(conversions.state_message(stamp, x_true, self._angles))
+        self._pub_truth.publish(self._write_truth(stamp, x_true, self._angles))
         self._pub_truth_params.publish(conversions.array_message(theta_true))
-        self._pub_joints.publish(conversions.state_message(stamp, y, self._angles))
+        self._pub_joints.publish(self._write_joints(stamp, y, self._angles))
         linear, angular = body_twist(x_true[:2], plant.config.constants)
         self._pub_twist.publish(conversions.twist_message(stamp, linear, angular))
         self._published_at = time.monotonic()
