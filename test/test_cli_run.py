@@ -165,3 +165,21 @@ def test_signal_stops_every_child_cleanly(tmp_path, sig):
     assert process.returncode == 130
     assert 'interrupted' in rest
     assert _processes_mentioning(marker) == []
+
+
+def test_record_writes_one_bag_per_scenario_and_a_report_equal_to_the_run(tmp_path):
+    pytest.importorskip('alqg_ros.ros.recorder_node')
+    pytest.importorskip('alqg_ros.cli.report')
+    bags, out = tmp_path / 'bags', tmp_path / 'out'
+    result = _alqg('--scenario', 'adapted,known', '--duration', '0.1', '--record', str(bags),
+                   '--out', str(out), '--no-plots')
+    assert result.returncode == 0, result.stderr[-3000:]
+    for name in ('adapted', 'known'):
+        assert (bags / name / 'metadata.yaml').is_file()
+    run_metrics = json.loads((out / 'metrics.json').read_text())
+    report_metrics = json.loads((out / 'report' / 'metrics.json').read_text())
+    assert set(run_metrics) == set(report_metrics) == {'adapted', 'known'}
+    for name, values in run_metrics.items():
+        for key, value in values.items():
+            assert report_metrics[name][key] == pytest.approx(value, rel=1e-12, abs=1e-12), \
+                (name, key)

@@ -684,7 +684,7 @@ def _write_results(records: Dict[str, Any], infos: Dict[str, Dict[str, Any]],
                   file=sys.stderr)
             return 0
         try:
-            write_report(bags, str(out_root / 'report'))
+            write_report(bags, str(out_root / 'report'), plots=not args.no_plots)
         except AlqgError as error:
             print(f'alqg run: report failed: {error}', file=sys.stderr)
             return 1
