@@ -181,5 +181,8 @@ def test_record_writes_one_bag_per_scenario_and_a_report_equal_to_the_run(tmp_pa
     assert set(run_metrics) == set(report_metrics) == {'adapted', 'known'}
     for name, values in run_metrics.items():
         for key, value in values.items():
-            assert report_metrics[name][key] == pytest.approx(value, rel=1e-12, abs=1e-12), \
-                (name, key)
+            if value is None:  # a metric that is undefined for this run (NaN)
+                assert report_metrics[name][key] is None, (name, key)
+            else:
+                assert report_metrics[name][key] == pytest.approx(value, rel=1e-12,
+                                                                  abs=1e-12), (name, key)
