@@ -11,8 +11,8 @@
     # [plant] run length in s (N = round(duration / dt) steps); 0 runs until stopped; a double in
     # [0.0, 10000000.0]
     duration: 1.0
-    # [plant] lockstep: advance when the command of the step arrived (sim time); realtime: wall
-    # clock at 1/dt, the last command held; one of lockstep, realtime
+    # [plant, controller] lockstep: advance when the command of the step arrived (sim time);
+    # realtime: wall clock at 1/dt, the last command held; one of lockstep, realtime
     mode: lockstep
     # [plant] initial state [omega_r, omega_l, tau_r, tau_l] (rad/s, N m); a list of doubles of
     # length 4 each in [-1000000.0, 1000000.0]
@@ -25,10 +25,13 @@
     process_noise_std: [0.0, 0.0, 0.0, 0.0]
     # [plant] seed of the noise streams; an integer in [0, 2147483647]
     seed: 0
-    # [plant] wall-clock s without a command before the plant applies 0 V (watchdog, as
-    # diff_drive_controller cmd_vel_timeout); lockstep waits this long for a command; a double in
-    # (0.0, 3600.0]
+    # [plant] realtime: wall-clock s without a command before the plant applies 0 V (watchdog, as
+    # diff_drive_controller cmd_vel_timeout); a double in (0.0, 3600.0]
     command_timeout: 0.5
+    # [plant] lockstep: wall-clock s the plant waits for the command of a step before it applies 0
+    # V for that step and goes on (long, so that load never changes a lockstep run); a double in
+    # (0.0, 3600.0]
+    lockstep_timeout: 10.0
     # [plant] commands larger than this in magnitude are rejected as absurd (V); a double in (0.0,
     # 1000000000.0]
     max_voltage: 100000.0

@@ -85,7 +85,7 @@ def test_restarted_controller_takes_over():
     scenario = _scenario('adapted', 0.3)
     with ros_graph('single') as graph:
         monitor, controller, plant, values = _build(graph, scenario,
-                                                    plant_extra={'command_timeout': 0.1})
+                                                    plant_extra={'lockstep_timeout': 0.1})
         assert graph.spin_until(lambda: plant.plant.k >= 100, timeout=60.0)
         graph.executor.remove_node(controller)
         graph.nodes.remove(controller)

@@ -205,7 +205,7 @@ def _plant_ready(probe):
 def test_plant_alone_lockstep_bad_commands_and_watchdog(graph):
     probe = graph.add(Probe(context=graph.context))
     plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
-        {'duration': 0.0, 'command_timeout': 0.2, 'diagnostics_period': 1})))
+        {'duration': 0.0, 'lockstep_timeout': 0.2, 'diagnostics_period': 1})))
     assert graph.spin_until(lambda: plant.started)
     assert graph.spin_until(lambda: len(probe.received['joint_states']) == 1)
     core = Plant(PlantConfig())
@@ -227,7 +227,7 @@ def test_plant_alone_lockstep_bad_commands_and_watchdog(graph):
     assert graph.spin_until(lambda: plant.counters['commands_rejected'] == 5)
     assert len(probe.received['joint_states']) == 2 or plant.counters['commands_missed'] > 0
 
-    # watchdog: no command for command_timeout -> 0 V applied for that step, logged once
+    # watchdog: no command for lockstep_timeout -> 0 V applied for that step, logged once
     assert graph.spin_until(lambda: plant.counters['commands_missed'] >= 2, timeout=10.0)
     assert plant.counters['watchdog_trips'] == 1
     assert graph.spin_until(lambda: len(probe.received['joint_states']) >= 3)

@@ -217,9 +217,13 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     ParamSpec('integrator.max_substeps', 'integer', 10000, 'guard on rk45 substeps', 1,
               10 ** 9),
     ParamSpec('command_timeout', 'double', 0.5,
-              'wall-clock s without a command before the plant applies 0 V (watchdog, as '
-              'diff_drive_controller cmd_vel_timeout); lockstep waits this long for a command',
+              'realtime: wall-clock s without a command before the plant applies 0 V '
+              '(watchdog, as diff_drive_controller cmd_vel_timeout)',
               0.0, 3600.0, low_open=True, dynamic=True),
+    ParamSpec('lockstep_timeout', 'double', 10.0,
+              'lockstep: wall-clock s the plant waits for the command of a step before it '
+              'applies 0 V for that step and goes on (long, so that load never changes a '
+              'lockstep run)', 0.0, 3600.0, low_open=True, dynamic=True),
     ParamSpec('max_voltage', 'double', 1e5,
               'commands larger than this in magnitude are rejected as absurd (V)', 0.0, 1e9,
               low_open=True, dynamic=True),

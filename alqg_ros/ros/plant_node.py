@@ -11,7 +11,7 @@ angles) and the body twist, all stamped ``t_k = k dt_ns``. It then applies the c
 Modes (parameter ``mode``):
 
 - ``lockstep``: the plant advances only when one command arrives after step ``k`` was
-  published; if none arrives within ``command_timeout`` wall-clock seconds, it applies 0 V for
+  published; if none arrives within ``lockstep_timeout`` wall-clock seconds, it applies 0 V for
   that step (logged once, counted, reported on ``/diagnostics``) and goes on, so a missing
   controller never hangs the run and a restarted controller picks up the next step.
 - ``realtime``: a wall-clock timer at ``1/dt``; each tick applies the newest command (held if
@@ -259,7 +259,7 @@ class PlantNode(Node):
         """Lockstep watchdog: apply 0 V when no command came within ``command_timeout``."""
         if not self._waiting or self._done:
             return
-        if time.monotonic() - self._published_at < self._values['command_timeout']:
+        if time.monotonic() - self._published_at < self._values['lockstep_timeout']:
             return
         self.counters['commands_missed'] += 1
         if not self._in_timeout:
@@ -267,7 +267,7 @@ class PlantNode(Node):
             self.counters['watchdog_trips'] += 1
             self.get_logger().warning(
                 f'no command for step {self._plant.k} within '
-                f'{self._values["command_timeout"]} s: applying 0 V until commands return')
+                f'{self._values["lockstep_timeout"]} s: applying 0 V until commands return')
             self.publish_status()
         self._apply(np.zeros(2))
 
