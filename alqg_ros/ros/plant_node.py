@@ -1,10 +1,11 @@
 """
 The plant node: the true robot (eqs. 1.2-1.11), owner of simulated time.
 
-Per step ``k`` it publishes, in this order: ``/clock`` (``t_k``), the ground truth
-(``alqg/ground_truth/joint_states`` then ``alqg/ground_truth/params``), the measurement
+Per step ``k`` it publishes, in this order: ``/clock`` (``t_k``), the measurement
 ``alqg/joint_states`` (velocity = wheel rates, effort = torques, position = integrated wheel
-angles) and the body twist, all stamped ``t_k = k dt_ns``. It then applies the command
+angles; right after the clock so that the controller starts at once), the ground truth
+(``alqg/ground_truth/joint_states`` then ``alqg/ground_truth/params``) and the body twist, all
+stamped ``t_k = k dt_ns``. It then applies the command
 ``alqg/command`` ``[u_r, u_l]`` over ``[t_k, t_k+1]`` (``Plant.step``), exactly as
 :func:`alqg_ros.core.simulation.run_offline` does (``measure -> publish -> on command: step``).
 
@@ -182,7 +183,7 @@ class PlantNode(Node):
                                                  clock=self._steady)
 
     def _publish_step(self) -> None:
-        """Publish step ``k``: clock, ground truth, measurement, body twist (in that order)."""
+        """Publish step ``k``: clock, measurement, ground truth, body twist (in that order)."""
         plant = self._plant
         k = plant.k
         stamp = step_stamp_ns(k, self._dt)
@@ -190,9 +191,10 @@ class PlantNode(Node):
         x_true = plant.true_state
         theta_true = plant.true_params()
         self._pub_clock.publish(conversions.clock_message(stamp))
+        # the measurement right after the clock: the controller starts while the rest goes out
+        self._pub_joints.publish(self._write_joints(stamp, y, self._angles))
         self._pub_truth.publish(self._write_truth(stamp, x_true, self._angles))
         self._pub_truth_params.publish(conversions.array_message(theta_true))
-        self._pub_joints.publish(self._write_joints(stamp, y, self._angles))
         linear, angular = body_twist(x_true[:2], plant.config.constants)
         self._pub_twist.publish(conversions.twist_message(stamp, linear, angular))
         self._published_at = time.monotonic()
