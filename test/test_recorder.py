@@ -173,7 +173,9 @@ def test_signal_finishes_the_bag_with_every_message(tmp_path, typestore, signum,
     assert proc.returncode == 0, err
     bag = tmp_path / 'sig'
     info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
-    assert info['message_count'] == steps * len(GRAPH_TOPICS)
+    counts = {t['topic_metadata']['name']: t['message_count']
+              for t in info['topics_with_message_count']}
+    assert counts == dict.fromkeys(GRAPH_TOPICS, steps), err[-3000:]
     with open(bag / 'sig_0.mcap', 'rb') as stream:
         summary = make_reader(stream).get_summary()
     assert summary is not None and summary.statistics.message_count == info['message_count']

@@ -21,9 +21,10 @@ import os
 import pickle
 import signal
 import struct
+import threading
 from typing import Dict, Optional, Sequence
 
-from alqg_ros.bag.errors import BagError, BagWriteError
+from alqg_ros.bag.errors import BagError, BagFormatError, BagWriteError
 from alqg_ros.bag.metadata import QosProfile
 from alqg_ros.bag.schemas import MessageDefinitions
 from alqg_ros.bag.writer import BagWriter, storage_file_name
@@ -114,6 +115,9 @@ class OffloadedBagWriter:
         self._counts: Dict[str, int] = {}
         self._closed = False
         self._info: Optional[dict] = None
+        # Callbacks and timers may run on different threads (rclpy's EventsExecutor has a timer
+        # thread): every use of the buffer and the pipe holds this lock.
+        self._lock = threading.RLock()
         context = multiprocessing.get_context('spawn')
         reader, self._conn = context.Pipe(duplex=False)
         self._results, sender = context.Pipe(duplex=False)
@@ -174,18 +178,19 @@ class OffloadedBagWriter:
             Index of the topic in this writer.
 
         """
-        self._check()
-        if topic in self._index:
+        with self._lock:
+            self._check()
+            if topic in self._index:
+                return self._index[topic]
+            text = definition if definition is not None else self._definitions.full_text(type_name)
+            digest = type_hash if type_hash is not None else self._definitions.type_hash(type_name)
+            self._send_batch()
+            self._send(_TOPIC, pickle.dumps((topic, type_name, list(offered_qos_profiles), digest,
+                                             text)))
+            self._index[topic] = len(self._index)
+            self._types[topic] = type_name
+            self._counts[topic] = 0
             return self._index[topic]
-        text = definition if definition is not None else self._definitions.full_text(type_name)
-        digest = type_hash if type_hash is not None else self._definitions.type_hash(type_name)
-        self._send_batch()
-        self._send(_TOPIC, pickle.dumps((topic, type_name, list(offered_qos_profiles), digest,
-                                         text)))
-        self._index[topic] = len(self._index)
-        self._types[topic] = type_name
-        self._counts[topic] = 0
-        return self._index[topic]
 
     @property
     def topics(self):
@@ -233,20 +238,20 @@ class OffloadedBagWriter:
             If the writer process reported an error.
 
         """
-        if self.failed is not None or self._closed:
-            self._check()
-        index = self._index.get(topic)
-        if index is None:
-            from alqg_ros.bag.errors import BagFormatError
-            raise BagFormatError(f'topic {topic!r} is not registered; call add_topic first')
-        buffer = self._buffer
-        buffer += _FRAME.pack(index, log_time, log_time if publish_time is None else publish_time,
-                              sequence & 0xFFFFFFFF, len(data))
-        buffer += data
-        self._counts[topic] += 1
-        if len(buffer) >= self._batch_bytes:
-            self._send_batch()
-            self._check()
+        with self._lock:
+            if self.failed is not None or self._closed:
+                self._check()
+            index = self._index.get(topic)
+            if index is None:
+                raise BagFormatError(f'topic {topic!r} is not registered; call add_topic first')
+            buffer = self._buffer
+            publish = log_time if publish_time is None else publish_time
+            buffer += _FRAME.pack(index, log_time, publish, sequence & 0xFFFFFFFF, len(data))
+            buffer += data
+            self._counts[topic] += 1
+            if len(buffer) >= self._batch_bytes:
+                self._send_batch()
+                self._check()
 
     def maybe_flush(self) -> bool:
         """
@@ -258,10 +263,11 @@ class OffloadedBagWriter:
             Always True (the child decides about the chunk).
 
         """
-        self._check()
-        self._send_batch()
-        self._send(_FLUSH)
-        return True
+        with self._lock:
+            self._check()
+            self._send_batch()
+            self._send(_FLUSH)
+            return True
 
     def flush(self) -> None:
         """Send the buffered messages to the child."""
@@ -277,8 +283,9 @@ class OffloadedBagWriter:
             Entry.
 
         """
-        self._check()
-        self._send(_CUSTOM, pickle.dumps((key, value)))
+        with self._lock:
+            self._check()
+            self._send(_CUSTOM, pickle.dumps((key, value)))
 
     def close(self, timeout: float = 120.0) -> dict:
         """
@@ -300,23 +307,24 @@ class OffloadedBagWriter:
             If the child reported an error or did not finish in time.
 
         """
-        if self._closed:
-            return self._info
-        self._check()
-        self._send_batch()
-        self._send(_CLOSE)
-        self._closed = True
-        if not self._results.poll(timeout):
-            self._process.kill()
-            raise BagWriteError(f'bag writer process for {self.path!r} did not finish')
-        kind, detail = self._results.recv()
-        self._process.join(10)
-        self._conn.close()
-        if kind != 'closed':
-            self.failed = detail
-            raise BagWriteError(f'bag {self.path!r} failed in the writer process: {detail}')
-        self._info = detail
-        return detail
+        with self._lock:
+            if self._closed:
+                return self._info
+            self._check()
+            self._send_batch()
+            self._send(_CLOSE)
+            self._closed = True
+            if not self._results.poll(timeout):
+                self._process.kill()
+                raise BagWriteError(f'bag writer process for {self.path!r} did not finish')
+            kind, detail = self._results.recv()
+            self._process.join(10)
+            self._conn.close()
+            if kind != 'closed':
+                self.failed = detail
+                raise BagWriteError(f'bag {self.path!r} failed in the writer process: {detail}')
+            self._info = detail
+            return detail
 
     @property
     def closed(self) -> bool:

@@ -321,6 +321,7 @@ class RecorderNode(Node):
         self._thread: Optional[threading.Thread] = None
         self._skipped: Dict[str, str] = {}
         self.received = 0
+        self.taken_directly = 0
         self.error: Optional[BaseException] = None
         self._discovery_timer = self.create_timer(period, self._on_timer)
         self.get_logger().info(f'recording to {self.writer.path}')
@@ -329,6 +330,9 @@ class RecorderNode(Node):
     # -- discovery -------------------------------------------------------------------------
     def _on_timer(self) -> None:
         self.discover()
+        # Safety net: rclpy 7.1's EventsExecutor was seen to leave a few messages undispatched
+        # in a reader's queue (3 of 2400 in one run); take them directly on every tick.
+        self.taken_directly += self.take_pending()
         if self.error is None:
             try:
                 self.writer.maybe_flush()
@@ -672,7 +676,8 @@ def main(args: Optional[List[str]] = None) -> int:
             print(f'recorder: {error}', file=sys.stderr)
             return 1
         node.get_logger().info(
-            f'bag {node.bag_dir} finished: {info["message_count"]} messages')
+            f'bag {node.bag_dir} finished: {info["message_count"]} messages '
+            f'({node.taken_directly} taken by the timer, not the executor)')
         executor.shutdown()
         node.destroy_node()
         return 0 if node.error is None else 1
