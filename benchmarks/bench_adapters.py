@@ -26,6 +26,7 @@ import sys
 import time
 import timeit
 
+
 os.environ['OPENBLAS_NUM_THREADS'] = '1'
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 

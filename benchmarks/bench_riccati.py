@@ -33,15 +33,15 @@ import platform
 import sys
 import time
 
+
 os.environ['OPENBLAS_NUM_THREADS'] = '1'
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))
 
-import numpy as np  # noqa: E402, I100 (after OPENBLAS_NUM_THREADS is set)
+from alqg_ros.core.model import system_matrices  # noqa: E402 (after OPENBLAS_NUM_THREADS)
+from alqg_ros.core.riccati import solve_care, WarmCareSolver  # noqa: E402
+import numpy as np  # noqa: E402
 import scipy  # noqa: E402
 import scipy.linalg  # noqa: E402
-
-from alqg_ros.core.model import system_matrices  # noqa: E402
-from alqg_ros.core.riccati import solve_care, WarmCareSolver  # noqa: E402
 
 Q_LQR = np.diag([50.0, 50.0, 1.0, 1.0])      # eq. 1.17
 R_LQR = np.diag([1e-4, 1e-3])                # eq. 1.18

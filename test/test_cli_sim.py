@@ -2,15 +2,14 @@
 
 import json
 
-import numpy as np
-import pytest
-
 from alqg_ros.cli.main import main
 from alqg_ros.core.metrics import compute_metrics, METRIC_DEFINITIONS
 from alqg_ros.core.run_record import SERIES_WIDTHS
 from alqg_ros.experiments import paths
 from alqg_ros.experiments.outputs import read_series_npz, write_outputs
 from alqg_ros.experiments.scenario_file import load_scenario, scenario_to_dict
+import numpy as np
+import pytest
 
 
 @pytest.fixture()

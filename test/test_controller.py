@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
+
 DT = 1e-3
 X0 = np.array([2.1, 1.5, 0.0, 0.0])
 

@@ -10,6 +10,7 @@ from alqg_ros.core.plant import Plant, PlantConfig
 import numpy as np
 import pytest
 
+
 WRONG_MODEL = np.array([0.5, 2.0 * math.pi, 2.0 * math.pi])   # section 2.2's uncertain model
 
 

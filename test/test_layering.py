@@ -4,6 +4,7 @@ import pathlib
 import subprocess
 import sys
 
+
 CORE = pathlib.Path(__file__).resolve().parents[1] / 'alqg_ros' / 'core'
 FORBIDDEN = ('rclpy', 'yaml', 'matplotlib', 'rosidl_runtime_py', 'sensor_msgs', 'mcap')
 

@@ -6,6 +6,7 @@ from ament_flake8.main import main_with_errors as flake8_main
 from ament_pep257.main import main as pep257_main
 import pytest
 
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 PATHS = [str(ROOT / name) for name in ('alqg_ros', 'test', 'benchmarks', 'setup.py')
          if (ROOT / name).exists()]

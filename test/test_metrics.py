@@ -2,12 +2,12 @@
 
 import math
 
-import numpy as np
-import pytest
-
 from alqg_ros.core.errors import InputTypeError, ShapeError
 from alqg_ros.core.metrics import compute_metrics, edges, METRIC_DEFINITIONS, segments
 from alqg_ros.core.run_record import RunRecord
+import numpy as np
+import pytest
+
 
 DT = 0.01
 

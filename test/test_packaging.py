@@ -8,6 +8,7 @@ import sys
 
 import pytest
 
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 EXECUTABLES = ('plant', 'controller', 'reference', 'recorder', 'alqg')
 IGNORED = ('.venv', '.git', 'build', 'install', 'log', 'out', '__pycache__', '*.egg-info',

@@ -2,14 +2,13 @@
 
 import math
 
+from alqg_ros.core.errors import (InputTypeError, NonFiniteError, ParameterError, ShapeError)
+from alqg_ros.core.model import NOMINAL_THETA, RobotConstants, system_matrices
+from alqg_ros.core.plant import IntegratorOptions, Plant, PlantConfig, TruthSchedule
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
-
-from alqg_ros.core.errors import (InputTypeError, NonFiniteError, ParameterError, ShapeError)
-from alqg_ros.core.model import NOMINAL_THETA, RobotConstants, system_matrices
-from alqg_ros.core.plant import IntegratorOptions, Plant, PlantConfig, TruthSchedule
 
 
 def _inputs(n, seed=1):

@@ -1,10 +1,9 @@
 """Tests of the square-wave reference (alqg_ros.core.reference)."""
 
-import numpy as np
-import pytest
-
 from alqg_ros.core.errors import InputTypeError, NonFiniteError, ParameterError, ShapeError
 from alqg_ros.core.reference import SquareWave
+import numpy as np
+import pytest
 
 
 def test_paper_wave_switches_every_125_steps_at_1ms():

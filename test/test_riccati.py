@@ -2,17 +2,17 @@
 
 import math
 
+from alqg_ros.core import riccati
+from alqg_ros.core.errors import InputTypeError, NonFiniteError, ParameterError, RiccatiError
+from alqg_ros.core.errors import ShapeError
+from alqg_ros.core.model import system_matrices
+from alqg_ros.core.riccati import CareSolution, solve_care, WarmCareSolver
 import control
 from hypothesis import given, settings, strategies as st
 import numpy as np
 import pytest
 import scipy.linalg
 
-from alqg_ros.core import riccati
-from alqg_ros.core.errors import InputTypeError, NonFiniteError, ParameterError, RiccatiError
-from alqg_ros.core.errors import ShapeError
-from alqg_ros.core.model import system_matrices
-from alqg_ros.core.riccati import CareSolution, solve_care, WarmCareSolver
 
 # Paper weights: LQR eqs. 1.17-1.18, Kalman eqs. 1.21-1.22 (F = V = C = I).
 Q_LQR = np.diag([50.0, 50.0, 1.0, 1.0])

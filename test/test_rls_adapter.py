@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 import numpy as np
 import pytest
 
+
 #: Sensor noise at the covariances of eq. 1.22 (std = sqrt(diag W)).
 PAPER_NOISE = (math.sqrt(2e-4), math.sqrt(2e-4), 1e-2, 1e-2)
 WRONG_START = np.array([0.1, 2.0 * math.pi, 2.0 * math.pi])

@@ -4,16 +4,16 @@ import copy
 import math
 from pathlib import Path
 
-import numpy as np
-import pytest
-import yaml
-
 from alqg_ros.core.errors import ScenarioError
 from alqg_ros.core.model import NOMINAL_THETA
 from alqg_ros.core.scenario import Scenario
 from alqg_ros.experiments.scenario_file import (
     config_dirs, find_scenario, load_scenario, PAPER_SCENARIOS, resolve_scenarios,
     scenario_from_dict, scenario_names, scenario_to_dict)
+import numpy as np
+import pytest
+import yaml
+
 
 CONFIG = Path(__file__).resolve().parents[1] / 'config'
 

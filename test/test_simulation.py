@@ -15,9 +15,6 @@ copied digits:
   time-varying case worse). docs/reproduction.md gives the numbers.
 """
 
-import numpy as np
-import pytest
-
 from alqg_ros.core.errors import InputTypeError
 from alqg_ros.core.metrics import compute_metrics
 from alqg_ros.core.plant import Plant
@@ -27,6 +24,8 @@ from alqg_ros.core.simulation import run_offline
 from alqg_ros.core.timebase import step_time
 from alqg_ros.experiments.scenario_file import (load_scenario, PAPER_SCENARIOS,
                                                 scenario_from_dict, scenario_to_dict)
+import numpy as np
+import pytest
 
 
 @pytest.fixture(scope='module')

@@ -38,6 +38,7 @@ from alqg_ros.core.scenario import Scenario, scenario_config
 from alqg_ros.core.simulation import run_offline
 import numpy as np
 
+
 #: Adapter kinds compared by default, in table order.
 DEFAULT_ADAPTERS = ('none', 'paper', 'rls', 'oracle')
 

@@ -496,8 +496,11 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
         return record, info
     finally:
         failures = []
-        for child in reversed(children):
-            code = child.stop()
+        # the recorder last, so that it receives what the others flush before they exit
+        order = [c for c in reversed(children) if c.name != 'recorder'] + [
+            c for c in children if c.name == 'recorder']
+        for child in order:
+            code = child.stop(timeout=30.0 if child.name == 'recorder' else 10.0)
             if code not in (0, None, -signal.SIGINT, 130) and child.name != 'plant':
                 failures.append(f'{child.name} exited with {code}')
         for node in reversed(nodes):

@@ -22,6 +22,7 @@ from alqg_ros.experiments.outputs import write_outputs
 from alqg_ros.experiments.scenario_file import resolve_scenarios
 from alqg_ros.experiments.tables import metrics_table
 
+
 #: Runs of at least this many steps get a progress bar (when stderr is a terminal or forced).
 PROGRESS_MIN_STEPS = 2000
 

@@ -17,6 +17,7 @@ from alqg_ros.core.errors import ParameterError
 from alqg_ros.core.validation import ArrayLike, as_array, as_matrix
 import numpy as np
 
+
 #: State cost of eq. 1.17.
 PAPER_Q = np.diag([50.0, 50.0, 1.0, 1.0])
 #: Input cost of eq. 1.18.

@@ -22,11 +22,11 @@ from dataclasses import dataclass
 import math
 from typing import Dict, List, Tuple
 
-import numpy as np
-
 from alqg_ros.core.errors import InputTypeError, ShapeError
 from alqg_ros.core.model import PARAM_NAMES
 from alqg_ros.core.run_record import RunRecord
+import numpy as np
+
 
 #: Fraction of each constant-reference segment taken as steady state.
 STEADY_FRACTION = 0.2

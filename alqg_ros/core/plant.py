@@ -22,15 +22,15 @@ from dataclasses import dataclass, field
 import math
 from typing import Dict, Optional, Tuple
 
-import numpy as np
-from scipy.linalg import expm
-
 from alqg_ros.core.errors import InputTypeError, ParameterError
 from alqg_ros.core.model import (
     check_theta, DEFAULT_CONSTANTS, N_INPUTS, N_PARAMS, N_STATES, NOMINAL_THETA, RobotConstants,
     system_matrices)
 from alqg_ros.core.timebase import step_time
 from alqg_ros.core.validation import ArrayLike, as_array, positive_scalar
+import numpy as np
+from scipy.linalg import expm
+
 
 #: Kinds of truth schedule.
 VARIATIONS = ('constant', 'sine', 'step')

@@ -14,11 +14,10 @@ call :meth:`SquareWave.value`, switch at exactly the same step and produce ident
 from dataclasses import dataclass
 from typing import Tuple
 
-import numpy as np
-
 from alqg_ros.core.errors import InputTypeError, ParameterError
 from alqg_ros.core.timebase import NANOSECONDS_PER_SECOND, period_ns
 from alqg_ros.core.validation import as_array, positive_scalar
+import numpy as np
 
 
 def _levels(value: object, name: str) -> Tuple[float, float]:

@@ -18,12 +18,12 @@ import functools
 import math
 from typing import Callable, List, Optional, Tuple
 
-import numpy as np
-import scipy.linalg
-
 from alqg_ros.core.errors import InputTypeError, NonFiniteError, ParameterError, RiccatiError
 from alqg_ros.core.errors import ShapeError
 from alqg_ros.core.validation import ArrayLike
+import numpy as np
+import scipy.linalg
+
 
 #: Largest accepted relative residual of a solution (see :func:`relative_residual`). Cold
 #: scipy solutions of the paper's equations have 1e-14 to 2e-11 (the largest at k_f = 10),

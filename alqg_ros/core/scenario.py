@@ -11,14 +11,14 @@ from dataclasses import dataclass, field
 import math
 from typing import Any, Dict, Mapping, Optional
 
-import numpy as np
-
 from alqg_ros.core.controller import ControllerConfig
 from alqg_ros.core.errors import InputTypeError, ScenarioError
 from alqg_ros.core.plant import PlantConfig
 from alqg_ros.core.reference import SquareWave
 from alqg_ros.core.timebase import step_count
 from alqg_ros.core.validation import positive_scalar
+import numpy as np
+
 
 #: Version of the scenario file schema (the ``version`` key of config/*.yaml).
 SCHEMA_VERSION = 1

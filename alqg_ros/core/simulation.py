@@ -9,14 +9,14 @@ Each step ``k = 0 .. N-1`` does exactly what the ROS graph does in lockstep
 
 from typing import Callable, Dict, Optional
 
-import numpy as np
-
 from alqg_ros.core.controller import AdaptiveLqgController
 from alqg_ros.core.errors import InputTypeError
 from alqg_ros.core.plant import Plant
 from alqg_ros.core.run_record import RunRecord, RunRecordBuilder
 from alqg_ros.core.scenario import Scenario, scenario_config
 from alqg_ros.core.timebase import step_time
+import numpy as np
+
 
 #: Signature of the progress callback: ``progress(steps_done, steps_total)``.
 ProgressCallback = Callable[[int, int], None]

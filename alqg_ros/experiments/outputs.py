@@ -12,14 +12,14 @@ import math
 from pathlib import Path
 from typing import Any, Dict, Mapping, Optional, Union
 
-import numpy as np
-
 from alqg_ros.core.errors import InputTypeError
 from alqg_ros.core.metrics import compute_metrics, METRIC_DEFINITIONS
 from alqg_ros.core.model import PARAM_NAMES, STATE_NAMES
 from alqg_ros.core.run_record import RunRecord, SERIES_WIDTHS
 from alqg_ros.experiments import paths
 from alqg_ros.experiments.tables import metrics_table
+import numpy as np
+
 
 #: Column names of each series in series.csv.
 COLUMN_NAMES = {

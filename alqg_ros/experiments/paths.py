@@ -19,6 +19,7 @@ from typing import Union
 
 from alqg_ros.core.errors import ScenarioError
 
+
 METRICS_JSON = 'metrics.json'
 METRICS_MD = 'metrics.md'
 SERIES_CSV = 'series.csv'

@@ -8,12 +8,12 @@ this module never changes the global backend and works without a display.
 from pathlib import Path
 from typing import Union
 
+from alqg_ros.core.model import PARAM_NAMES
+from alqg_ros.core.run_record import RunRecord
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 import numpy as np
 
-from alqg_ros.core.model import PARAM_NAMES
-from alqg_ros.core.run_record import RunRecord
 
 #: Figure size in inches and resolution: small PNGs (tens of kB) fit in docs/.
 FIGSIZE = (8.0, 5.0)

@@ -37,9 +37,6 @@ import os
 from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
-import numpy as np
-import yaml
-
 from alqg_ros.core.adapters import AdapterConfig, make_adapter
 from alqg_ros.core.controller import ControllerConfig
 from alqg_ros.core.errors import AlqgError, ScenarioError
@@ -50,6 +47,9 @@ from alqg_ros.core.reference import SquareWave
 from alqg_ros.core.scenario import (CONTROLLER_FROM_ELSEWHERE as _CONTROLLER_FROM_ELSEWHERE,
                                     Scenario, scenario_config, SCHEMA_VERSION,
                                     VARIATION_KEYS as _VARIATION_KEYS)
+import numpy as np
+import yaml
+
 
 #: The paper's five experiments (chapter 2), in the paper's order; ``'all'`` selects them.
 PAPER_SCENARIOS = ('known', 'uncertain', 'adapted', 'time_varying', 'time_varying_adapted')

@@ -70,6 +70,38 @@ def use_sim_time_by_default(node: Any) -> None:
         node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
 
 
+def flush_publishers(node: Any, timeout: float = 5.0) -> bool:
+    """
+    Wait until every reliable reader acknowledged what ``node`` published (before exiting).
+
+    A process that exits right after its last publish destroys its writers; a reader that lags
+    (a recorder) would lose the samples not yet acknowledged.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node.
+    timeout : float
+        Seconds to wait at most, shared by all publishers.
+
+    Returns
+    -------
+    bool
+        True if everything was acknowledged in time.
+
+    """
+    from rclpy.duration import Duration
+    deadline = time.monotonic() + timeout
+    acked = True
+    for publisher in list(node.publishers):
+        left = max(0.0, deadline - time.monotonic())
+        try:
+            acked = publisher.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))) and acked
+        except Exception:  # a publisher already destroyed or an rmw without the call
+            acked = False
+    return acked
+
+
 def make_executor(context: Any, kind: str = 'events') -> Any:
     """
     Create an executor of the given kind on ``context``.
@@ -160,6 +192,8 @@ def run_node(factory: Callable[..., Any], argv: Optional[Sequence[str]] = None,
         print(f'{node_name}: failed: {type(error).__name__}: {error}', file=sys.stderr)
         code = 1
     finally:
+        if node is not None:
+            flush_publishers(node)
         if executor is not None:
             executor.shutdown()
         if node is not None:
