@@ -507,6 +507,8 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
             closer = getattr(node, 'close', None)
             if closer is not None and type(node).__name__ == 'RecorderNode':
                 try:
+                    from alqg_ros.ros.recorder_node import drain
+                    drain(executor, node, idle_rounds=10)
                     closer()
                 except Exception as error:  # report, then go on tearing down
                     print(f'recorder: {error}', file=stream)
