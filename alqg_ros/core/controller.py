@@ -37,9 +37,9 @@ from typing import Optional, Tuple
 
 from alqg_ros.core.adapters import AdapterConfig, AdapterInput, make_adapter
 from alqg_ros.core.errors import InputTypeError, ParameterError, RiccatiError
-from alqg_ros.core.kalman import (DISCRETISATIONS, discretise_observer, kalman_gain, PAPER_F,
+from alqg_ros.core.kalman import (_discretise_observer, DISCRETISATIONS, kalman_gain, PAPER_F,
                                   PAPER_V, PAPER_W)
-from alqg_ros.core.lqr import control_law, lqr_gain, PAPER_Q, PAPER_R, tracking_feedforward
+from alqg_ros.core.lqr import control_law, feedforward_matrices, lqr_gain, PAPER_Q, PAPER_R
 from alqg_ros.core.model import (C_MATRIX, check_theta, DEFAULT_CONSTANTS, input_matrix,
                                  N_INPUTS, N_STATES, RobotConstants, system_matrices)
 from alqg_ros.core.riccati import WarmCareSolver
@@ -335,8 +335,9 @@ class AdaptiveLqgController:
         else:
             self._lqr_gain = lqr_gain(lqr.X, b, self.config.r)
         self._kalman_gain = kalman_gain(kalman.X, C_MATRIX, self.config.w)
-        self._observer = discretise_observer(a, b, self._kalman_gain, C_MATRIX, self.config.dt,
-                                             self.config.observer_discretisation)
+        self._observer = _discretise_observer(a, b, self._kalman_gain, C_MATRIX, self.config.dt,
+                                              self.config.observer_discretisation)
+        self._state_map, self._input_map = feedforward_matrices(a, b)
         return bool(lqr.fallback or kalman.fallback)
 
     def step(self, y: np.ndarray, r: np.ndarray,
@@ -381,7 +382,8 @@ class AdaptiveLqgController:
                 fallback = self._update_model(self._theta)
             except RiccatiError:
                 failed = True
-        x_ref, u_ref = tracking_feedforward(self._a, self._b, r)
+        x_ref = self._state_map @ r     # eq. 1.13
+        u_ref = self._input_map @ r     # eq. 1.14
         u = control_law(self._lqr_gain, x_hat, x_ref, u_ref)
         z = self._z
         if self._integral_on:

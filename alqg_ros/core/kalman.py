@@ -141,6 +141,13 @@ def discretise_observer(a: np.ndarray, b: np.ndarray, g: np.ndarray, c: np.ndarr
     b = as_matrix(b, 'B', rows=n)
     c = as_matrix(c, 'C', cols=n)
     g = as_matrix(g, 'G', rows=n, cols=c.shape[0])
+    return _discretise_observer(a, b, g, c, dt, method)
+
+
+def _discretise_observer(a: np.ndarray, b: np.ndarray, g: np.ndarray, c: np.ndarray,
+                         dt: float, method: str) -> ObserverMatrices:
+    """Discretise eq. 1.19 without checking the inputs (the controller's per-step path)."""
+    n = a.shape[0]
     m = b.shape[1]
     a_obs = a - g @ c
     inputs = np.hstack([b, g])

@@ -45,7 +45,7 @@ def as_array(value: ArrayLike, name: str, shape: Tuple[int, ...]) -> np.ndarray:
         ) from error
     if array.shape != shape:
         raise ShapeError(f'{name} must have shape {shape}, got shape {array.shape}')
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise NonFiniteError(f'{name} must be finite, got {array.tolist()}')
     return array
 
@@ -116,6 +116,6 @@ def as_matrix(value: ArrayLike, name: str, rows: Optional[int] = None,
     if (array.ndim != 2 or (rows is not None and array.shape[0] != rows)
             or (cols is not None and array.shape[1] != cols)):
         raise ShapeError(f'{name} must be a matrix of shape {expected}, got shape {array.shape}')
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise NonFiniteError(f'{name} must be finite, got {array.tolist()}')
     return array
