@@ -26,6 +26,11 @@ from alqg_ros.ros.recorder_node import RecorderNode
 ROOT = Path(__file__).resolve().parents[1]
 QOS_BY_TOPIC = {('/' + name.lstrip('/')): key for key, (name, _) in TOPICS.items()}
 QOS_BY_TOPIC['/other/not_recorded'] = 'command'
+#: Topics published in bursts to a recorder *process*. /alqg/cmd_vel is offered keep_last 10
+#: (a human's command, docs/architecture.md): a burst of 300 twists faster than another process
+#: takes them overflows the publisher's own history, which drops the oldest before delivery
+#: (208 of 300 arrived in one run) -- a property of that QoS, not of the recorder.
+BURST_TOPICS = [t for t in GRAPH_TOPICS if t != '/alqg/cmd_vel']
 
 
 def like(topic):
@@ -144,7 +149,7 @@ def recorder_process(domain_id, out_dir, name, *extra):
 def run_against_process(graph, proc, steps):
     """Publish ``steps`` steps once the process subscribed to every topic; wait for acks."""
     source = graph.add(rclpy.create_node('scripted_graph', context=graph.context))
-    pubs = publishers_for(source)
+    pubs = publishers_for(source, BURST_TOPICS)
     ready = graph.spin_until(
         lambda: proc.poll() is not None or all(
             p.get_subscription_count() >= 1 for p in pubs.values()), 30.0)
@@ -175,7 +180,7 @@ def test_signal_finishes_the_bag_with_every_message(tmp_path, typestore, signum,
     info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     counts = {t['topic_metadata']['name']: t['message_count']
               for t in info['topics_with_message_count']}
-    assert counts == dict.fromkeys(GRAPH_TOPICS, steps), err[-3000:]
+    assert counts == dict.fromkeys(BURST_TOPICS, steps), err[-3000:]
     with open(bag / 'sig_0.mcap', 'rb') as stream:
         summary = make_reader(stream).get_summary()
     assert summary is not None and summary.statistics.message_count == info['message_count']
@@ -216,7 +221,7 @@ def test_sigkill_loses_at_most_the_open_chunk_and_recover_restores_the_rest(
     complete bag; with it (the default) the orphaned helper finishes the bag by itself.
     """
     steps = 200
-    total = steps * len(GRAPH_TOPICS)
+    total = steps * len(BURST_TOPICS)
     with ros_graph('single') as graph:
         proc = recorder_process(graph.domain_id, tmp_path, 'kill', 'flush_interval:=0.2',
                                 f'offload_writer:={str(offload).lower()}')
