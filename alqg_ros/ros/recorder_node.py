@@ -330,8 +330,11 @@ class RecorderNode(Node):
     # -- discovery -------------------------------------------------------------------------
     def _on_timer(self) -> None:
         self.discover()
-        # Safety net: rclpy 7.1's EventsExecutor was seen to leave a few messages undispatched
-        # in a reader's queue (3 of 2400 in one run); take them directly on every tick.
+        # Safety net: take whatever waits in a reader's queue without an executor event, so a
+        # quiet recorder's file is complete up to the last tick. (It was added for a loss of 3
+        # of 2400 messages that later turned out to be /alqg/cmd_vel's keep_last 10 publisher
+        # dropping a burst -- see docs/bags.md; it is kept because it costs one take per
+        # subscription per tick.)
         self.taken_directly += self.take_pending()
         if self.error is None:
             try:
