@@ -148,3 +148,18 @@ def test_zero_initial_estimate_and_reset():
     measured = AdaptiveLqgController(ControllerConfig())
     with pytest.raises(ParameterError, match='y0'):
         measured.reset()
+
+
+def test_set_adapter_keeps_the_estimates_and_refuses_bad_configurations():
+    controller = AdaptiveLqgController()
+    controller.step(X0, np.array([2.0, 2.0]))
+    controller.step(X0 + 0.05, np.array([2.0, 2.0]))
+    theta = controller.theta
+    controller.set_adapter(AdapterConfig(gamma=(0.0, 0.0, 0.0)))
+    controller.step(X0 - 0.05, np.array([2.0, 2.0]))
+    np.testing.assert_array_equal(controller.theta, theta)  # zero gains freeze the estimates
+    with pytest.raises(ParameterError, match='adapter.kind'):
+        controller.set_adapter(AdapterConfig(kind='magic'))
+    with pytest.raises(ParameterError, match='AdapterConfig'):
+        controller.set_adapter({'gamma': 0.1})
+    assert controller.config.adapter.gamma == (0.0, 0.0, 0.0)

@@ -31,7 +31,7 @@ If a Riccati equation has no verifiable stabilising solution at the new estimate
 model and gains are kept and the step is flagged (``riccati_failed``).
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 from typing import Optional, Tuple
 
@@ -275,6 +275,30 @@ class AdaptiveLqgController:
     def adapter(self) -> object:
         """Return the adapter object (for diagnostics such as the RLS covariance)."""
         return self._adapter
+
+    def set_adapter(self, config: AdapterConfig) -> None:
+        """
+        Replace the adapter (for example new gains or bounds at run time), keeping the estimates.
+
+        Parameters
+        ----------
+        config : AdapterConfig
+            The new adapter configuration.
+
+        Raises
+        ------
+        ParameterError
+            If ``config`` is not a valid adapter configuration; nothing is changed then.
+
+        """
+        if not isinstance(config, AdapterConfig):
+            raise ParameterError(f'config must be an AdapterConfig, got {type(config).__name__}')
+        adapter = make_adapter(config, self.config.constants)
+        new_config = replace(self.config, adapter=config)
+        if self.initialised:
+            adapter.reset(self._theta.copy())
+        self.config = new_config
+        self._adapter = adapter
 
     @property
     def integral(self) -> np.ndarray:

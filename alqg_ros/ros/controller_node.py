@@ -22,14 +22,12 @@ Runtime changes of ``adapter.gamma``, ``adapter.lower`` and ``adapter.upper`` re
 adapter (the estimates are kept); inconsistent values are refused with the core's reason.
 """
 
-from dataclasses import replace
 import sys
 from typing import Any, Dict, List, Optional
 
 import numpy as np
 from rclpy.node import Node
 
-from alqg_ros.core.adapters import make_adapter
 from alqg_ros.core.controller import AdaptiveLqgController, ControllerStep
 from alqg_ros.core.errors import AlqgError, ParameterError
 from alqg_ros.core.model import PARAM_NAMES
@@ -132,26 +130,12 @@ class ControllerNode(Node):
         if adapter_keys & set(changes) and hasattr(self, '_controller'):
             try:
                 config = adapter_config(candidate, self._controller.config.adapter)
-                adapter = make_adapter(config)
+                self._controller.set_adapter(config)
             except AlqgError as error:
                 return f'refused: {error}'
-            self._set_adapter(config, adapter)
             self.get_logger().info(f'adapter updated: {sorted(adapter_keys & set(changes))}')
         self._values = candidate
         return None
-
-    def _set_adapter(self, config: Any, adapter: Any) -> None:
-        """Swap the controller's adapter, keeping the current estimates."""
-        controller = self._controller
-        setter = getattr(controller, 'set_adapter', None)
-        if setter is not None:
-            setter(config)
-            return
-        # The core has no public setter yet: replace its adapter in place (estimates kept).
-        controller.config = replace(controller.config, adapter=config)
-        controller._adapter = adapter
-        if controller.initialised:
-            adapter.reset(controller.theta)
 
     # ----------------------------------------------------------------------------------------
     def _reject(self, key: str, stamp: Optional[int], error: Exception) -> None:
