@@ -33,6 +33,7 @@ import tempfile
 import time
 from typing import Dict, List, Optional
 
+
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
@@ -40,17 +41,16 @@ if str(ROOT) not in sys.path:
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
-import rclpy  # noqa: E402
-from rclpy.context import Context  # noqa: E402
-from rclpy.node import Node  # noqa: E402
-from std_msgs.msg import Float64MultiArray  # noqa: E402
-
 from alqg_ros.core.timebase import step_count  # noqa: E402
 from alqg_ros.experiments.scenario_file import load_scenario  # noqa: E402
 from alqg_ros.ros.domain import release_domain_id, reserve_domain_id  # noqa: E402
 from alqg_ros.ros.node_common import make_executor  # noqa: E402
 from alqg_ros.ros.parameters import scenario_parameters, write_params_file  # noqa: E402
 from alqg_ros.ros.qos import data_qos  # noqa: E402
+import rclpy  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 
 # --------------------------------------------------------------------------------------------

@@ -11,11 +11,11 @@ import os
 import time
 from typing import Any, Callable, Iterator, List, Optional
 
+from alqg_ros.ros.domain import release_domain_id, reserve_domain_id
+from alqg_ros.ros.node_common import make_executor
 import rclpy
 from rclpy.context import Context
 
-from alqg_ros.ros.domain import release_domain_id, reserve_domain_id
-from alqg_ros.ros.node_common import make_executor
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 

@@ -8,15 +8,15 @@ import subprocess
 import sys
 import time
 
-import numpy as np
-import pytest
-import yaml
-
 from alqg_ros.core.simulation import run_offline
 from alqg_ros.experiments.outputs import read_series_npz
 from alqg_ros.experiments.scenario_file import load_scenario
 from alqg_ros.ros.domain import release_domain_id, reserve_domain_id
 from alqg_ros.ros.parameters import read_params_file
+import numpy as np
+import pytest
+import yaml
+
 
 ROOT = Path(__file__).resolve().parents[1]
 SERIES = ('x_true', 'y', 'x_hat', 'u', 'r', 'theta_hat', 'theta_true')

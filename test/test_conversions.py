@@ -2,6 +2,8 @@
 
 import math
 
+from alqg_ros.core.errors import InputTypeError, NonFiniteError, ParameterError, ShapeError
+from alqg_ros.ros import conversions
 from diagnostic_msgs.msg import DiagnosticStatus
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -10,8 +12,6 @@ import pytest
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from alqg_ros.core.errors import InputTypeError, NonFiniteError, ParameterError, ShapeError
-from alqg_ros.ros import conversions
 
 finite = st.floats(allow_nan=False, allow_infinity=False, width=64)
 

@@ -3,10 +3,6 @@
 import dataclasses
 import time
 
-import numpy as np
-import pytest
-from ros_helpers import overrides, ros_graph
-
 from alqg_ros.core.simulation import run_offline
 from alqg_ros.experiments.scenario_file import load_scenario
 from alqg_ros.ros.controller_node import ControllerNode
@@ -14,6 +10,10 @@ from alqg_ros.ros.graph_monitor import GraphMonitor
 from alqg_ros.ros.parameters import scenario_parameters
 from alqg_ros.ros.plant_node import PlantNode
 from alqg_ros.ros.reference_node import ReferenceNode
+import numpy as np
+import pytest
+from ros_helpers import overrides, ros_graph
+
 
 SERIES = ('x_true', 'y', 'x_hat', 'u', 'r', 'theta_hat', 'theta_true')
 

@@ -2,13 +2,6 @@
 
 import math
 
-import numpy as np
-import pytest
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.parameter_client import AsyncParameterClient
-from ros_helpers import overrides, ros_graph
-
 from alqg_ros.core.controller import AdaptiveLqgController, ControllerConfig
 from alqg_ros.core.model import wheel_rates_from_twist
 from alqg_ros.core.plant import Plant, PlantConfig
@@ -19,6 +12,13 @@ from alqg_ros.ros.controller_node import ControllerNode, STATUS_NAME
 from alqg_ros.ros.plant_node import PlantNode
 from alqg_ros.ros.qos import qos, topic
 from alqg_ros.ros.reference_node import ReferenceNode
+import numpy as np
+import pytest
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from ros_helpers import overrides, ros_graph
+
 
 DT = 0.001
 

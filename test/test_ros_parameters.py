@@ -3,14 +3,14 @@
 import dataclasses
 import math
 
-import numpy as np
-import pytest
-import yaml
-
 from alqg_ros.core.errors import ParameterError, ScenarioError
 from alqg_ros.core.model import RobotConstants
 from alqg_ros.experiments.scenario_file import load_scenario, scenario_names
 from alqg_ros.ros import parameters as p
+import numpy as np
+import pytest
+import yaml
+
 
 PAPER = ('known', 'uncertain', 'adapted', 'time_varying', 'time_varying_adapted')
 

@@ -44,6 +44,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from alqg_ros.core.errors import AlqgError, ParameterError
 
+
 #: Node modules started as child processes, in start order (the plant last).
 NODE_MODULES = {
     'reference': 'alqg_ros.ros.reference_node',

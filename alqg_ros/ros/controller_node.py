@@ -25,9 +25,6 @@ adapter (the estimates are kept); inconsistent values are refused with the core'
 import sys
 from typing import Any, Dict, List, Optional
 
-import numpy as np
-from rclpy.node import Node
-
 from alqg_ros.core.controller import AdaptiveLqgController, ControllerStep
 from alqg_ros.core.errors import AlqgError, ParameterError
 from alqg_ros.core.model import PARAM_NAMES
@@ -37,6 +34,9 @@ from alqg_ros.ros.node_common import run_node, ThrottledLog, use_sim_time_by_def
 from alqg_ros.ros.parameters import (adapter_config, controller_config,
                                      CONTROLLER_PARAMETERS, declare_node_parameters)
 from alqg_ros.ros.qos import data_qos, qos, topic
+import numpy as np
+from rclpy.node import Node
+
 
 #: Name of the status in ``alqg/params``.
 STATUS_NAME = 'alqg/controller'

@@ -11,6 +11,8 @@ value that crosses DDS arrives bit-identical (CDR carries IEEE doubles).
 import math
 from typing import Dict, Iterable, Optional, Sequence, Tuple
 
+from alqg_ros.core.errors import InputTypeError, NonFiniteError, ParameterError, ShapeError
+from alqg_ros.core.timebase import NANOSECONDS_PER_SECOND
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped
@@ -19,8 +21,6 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from alqg_ros.core.errors import InputTypeError, NonFiniteError, ParameterError, ShapeError
-from alqg_ros.core.timebase import NANOSECONDS_PER_SECOND
 
 #: Joint names of the two wheels, in the order of the state vector (right, left).
 JOINT_NAMES = ('right_wheel_joint', 'left_wheel_joint')

@@ -18,6 +18,7 @@ from typing import Dict, Optional
 
 from alqg_ros.core.errors import ParameterError
 
+
 #: Domain ids this module hands out.
 FIRST_ID = 1
 LAST_ID = 200

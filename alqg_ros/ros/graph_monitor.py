@@ -10,14 +10,13 @@ series have arrived.
 
 from typing import Any, Dict, List, Optional
 
-import numpy as np
-from rclpy.node import Node
-
 from alqg_ros.core.errors import AlqgError, ShapeError
 from alqg_ros.core.run_record import RunRecord, RunRecordBuilder
 from alqg_ros.core.timebase import step_from_stamp_ns, step_time
 from alqg_ros.ros import conversions
 from alqg_ros.ros.qos import qos, topic
+import numpy as np
+from rclpy.node import Node
 
 
 class GraphMonitor(Node):

@@ -24,10 +24,10 @@ from dataclasses import dataclass
 import math
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
-import numpy as np
-
 from alqg_ros.core.errors import ParameterError, ScenarioError
 from alqg_ros.core.model import DEFAULT_CONSTANTS, NOMINAL_THETA, RobotConstants
+import numpy as np
+
 
 #: Parameter kinds and the Python types a value of that kind may have.
 KINDS = ('double', 'double_array', 'integer', 'string', 'bool')

@@ -32,10 +32,6 @@ import sys
 import time
 from typing import Any, Dict, List, Optional
 
-import numpy as np
-from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
-
 from alqg_ros.core.errors import AlqgError, ParameterError
 from alqg_ros.core.model import body_twist
 from alqg_ros.core.plant import Plant
@@ -44,6 +40,9 @@ from alqg_ros.ros import conversions
 from alqg_ros.ros.node_common import run_node, ThrottledLog
 from alqg_ros.ros.parameters import declare_node_parameters, plant_config, PLANT_PARAMETERS
 from alqg_ros.ros.qos import qos, topic
+import numpy as np
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
 
 
 class PlantNode(Node):

@@ -16,6 +16,7 @@ QoS profiles of the alqg_ros topics (the reasons are in ``docs/ros_graph.md``).
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+
 #: History depth of the data topics: one second at 1 kHz.
 DATA_DEPTH = 1000
 

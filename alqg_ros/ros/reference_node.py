@@ -18,9 +18,6 @@ import sys
 import time
 from typing import Any, Dict, List, Optional
 
-import numpy as np
-from rclpy.node import Node
-
 from alqg_ros.core.errors import AlqgError, ParameterError
 from alqg_ros.core.model import wheel_rates_from_twist
 from alqg_ros.core.timebase import step_from_stamp_ns, step_stamp_ns
@@ -29,6 +26,8 @@ from alqg_ros.ros.node_common import run_node, ThrottledLog, use_sim_time_by_def
 from alqg_ros.ros.parameters import (declare_node_parameters, REFERENCE_PARAMETERS,
                                      robot_constants, square_wave)
 from alqg_ros.ros.qos import qos, topic
+import numpy as np
+from rclpy.node import Node
 
 
 class ReferenceNode(Node):
