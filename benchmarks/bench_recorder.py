@@ -31,10 +31,6 @@ import tempfile
 import time
 from typing import Dict, List, Optional
 
-import rclpy
-from rclpy.context import Context
-from rclpy.parameter import Parameter
-
 from alqg_ros.ros.controller_node import ControllerNode
 from alqg_ros.ros.domain import release_domain_id, reserve_domain_id
 from alqg_ros.ros.node_common import make_executor
@@ -42,6 +38,10 @@ from alqg_ros.ros.parameters import scenario_parameters
 from alqg_ros.ros.plant_node import PlantNode
 from alqg_ros.ros.recorder_node import RecorderNode
 from alqg_ros.ros.reference_node import ReferenceNode
+import rclpy
+from rclpy.context import Context
+from rclpy.parameter import Parameter
+
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

@@ -8,6 +8,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from test_bag_reader import offline_record, write_graph_bag
 
+
 LAYOUT = Path(__file__).resolve().parents[1] / 'config' / 'foxglove_layout.json'
 SCRIPT_TOPIC = '/studio_script/estimation_error'
 

@@ -8,14 +8,14 @@ import sys
 import textwrap
 import time
 
+from alqg_ros.bag.errors import BagFormatError, BagWriteError
+from alqg_ros.bag.offload import OffloadedBagWriter
+from alqg_ros.bag.writer import BagWriter
 from rclpy.serialization import serialize_message
 from rosbags.typesys import get_typestore, Stores
 from test_bag_writer import graph_run, readers_decode, type_name_of
 import yaml
 
-from alqg_ros.bag.errors import BagFormatError, BagWriteError
-from alqg_ros.bag.offload import OffloadedBagWriter
-from alqg_ros.bag.writer import BagWriter
 
 ROOT = Path(__file__).resolve().parents[1]
 

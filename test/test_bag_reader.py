@@ -2,10 +2,6 @@
 
 import dataclasses
 
-import numpy as np
-import pytest
-from rclpy.serialization import serialize_message
-
 from alqg_ros.bag.errors import BagFormatError, MissingTopicsError
 from alqg_ros.bag.reader import read_run_record, required_topics
 from alqg_ros.bag.writer import BagWriter
@@ -13,6 +9,9 @@ from alqg_ros.core.simulation import run_offline
 from alqg_ros.core.timebase import step_stamp_ns
 from alqg_ros.experiments.scenario_file import load_scenario
 from alqg_ros.ros import conversions
+import numpy as np
+import pytest
+from rclpy.serialization import serialize_message
 
 
 def offline_record(name='uncertain', duration=0.25):

@@ -8,6 +8,13 @@ import subprocess
 import sys
 import textwrap
 
+from alqg_ros.bag import recover
+from alqg_ros.bag.errors import BagFormatError, BagWriteError
+from alqg_ros.bag.metadata import QosProfile
+from alqg_ros.bag.schemas import (cdr_content_length, DEFINITION_SEPARATOR, MessageDefinitions,
+                                  trim_cdr_padding)
+from alqg_ros.bag.writer import BagWriter
+from alqg_ros.core.errors import ParameterError
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped
@@ -26,13 +33,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, MultiArrayLayout
 import yaml
 
-from alqg_ros.bag import recover
-from alqg_ros.bag.errors import BagFormatError, BagWriteError
-from alqg_ros.bag.metadata import QosProfile
-from alqg_ros.bag.schemas import (cdr_content_length, DEFINITION_SEPARATOR, MessageDefinitions,
-                                  trim_cdr_padding)
-from alqg_ros.bag.writer import BagWriter
-from alqg_ros.core.errors import ParameterError
 
 ROOT = Path(__file__).resolve().parents[1]
 JOINTS = ['right_wheel_joint', 'left_wheel_joint']

@@ -4,13 +4,12 @@ import json
 import math
 from pathlib import Path
 
-from test_bag_reader import offline_record, write_graph_bag
-
 from alqg_ros.bag.reader import required_topics
 from alqg_ros.cli.main import main
 from alqg_ros.cli.report import write_report
 from alqg_ros.core.metrics import compute_metrics
 from alqg_ros.experiments.outputs import write_outputs
+from test_bag_reader import offline_record, write_graph_bag
 
 
 def same(a, b):

@@ -7,6 +7,10 @@ import subprocess
 import sys
 import time
 
+from alqg_ros.bag import recover
+from alqg_ros.bag.schemas import MessageDefinitions
+from alqg_ros.ros.qos import qos, TOPICS
+from alqg_ros.ros.recorder_node import RecorderNode
 from mcap.reader import make_reader
 from mcap.stream_reader import StreamReader
 import numpy as np
@@ -18,10 +22,6 @@ from rosbags.typesys import get_typestore, Stores
 from test_bag_writer import graph_message, GRAPH_TOPICS, normalise, plain, readers_decode
 import yaml
 
-from alqg_ros.bag import recover
-from alqg_ros.bag.schemas import MessageDefinitions
-from alqg_ros.ros.qos import qos, TOPICS
-from alqg_ros.ros.recorder_node import RecorderNode
 
 ROOT = Path(__file__).resolve().parents[1]
 QOS_BY_TOPIC = {('/' + name.lstrip('/')): key for key, (name, _) in TOPICS.items()}

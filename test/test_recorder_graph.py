@@ -5,12 +5,12 @@ import importlib
 from pathlib import Path
 import sys
 
-import numpy as np
-import pytest
-
 from alqg_ros.bag.reader import read_metadata, read_run_record
 from alqg_ros.core.simulation import run_offline
 from alqg_ros.experiments.scenario_file import load_scenario
+import numpy as np
+import pytest
+
 
 # The in-process graph helper lives with the benchmark that measures the same graph.
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'benchmarks'))

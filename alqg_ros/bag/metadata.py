@@ -14,6 +14,7 @@ the ones ``ros2 bag record`` writes; any YAML parser reads them.
 from dataclasses import dataclass
 from typing import Dict, List, Optional, Sequence
 
+
 #: The metadata version rosbag2 writes on Jazzy.
 ROSBAG2_VERSION = 9
 #: rmw's "infinite" duration, as rosbag2 writes it.

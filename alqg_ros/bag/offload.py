@@ -29,6 +29,7 @@ from alqg_ros.bag.metadata import QosProfile
 from alqg_ros.bag.schemas import MessageDefinitions
 from alqg_ros.bag.writer import BagWriter, storage_file_name
 
+
 _FRAME = struct.Struct('<HqqII')  # channel index, log time, publish time, sequence, length
 _MESSAGES, _TOPIC, _FLUSH, _CUSTOM, _CLOSE = b'M', b'T', b'F', b'C', b'X'
 

@@ -21,15 +21,15 @@ smallest stamp increment of the state estimates.
 import os
 from typing import Dict, List, Optional, Sequence, Tuple
 
+from alqg_ros.bag.errors import BagFormatError, MissingTopicsError
+from alqg_ros.bag.recovery import find_storage_file
+from alqg_ros.core.run_record import RunRecord, RunRecordBuilder
+from alqg_ros.core.timebase import NANOSECONDS_PER_SECOND, step_from_stamp_ns, step_time
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 import yaml
 
-from alqg_ros.bag.errors import BagFormatError, MissingTopicsError
-from alqg_ros.bag.recovery import find_storage_file
-from alqg_ros.core.run_record import RunRecord, RunRecordBuilder
-from alqg_ros.core.timebase import NANOSECONDS_PER_SECOND, step_from_stamp_ns, step_time
 
 #: Joint order of the state vectors.
 JOINT_NAMES = ('right_wheel_joint', 'left_wheel_joint')

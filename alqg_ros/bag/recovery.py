@@ -13,11 +13,10 @@ import glob
 import os
 from typing import Dict
 
-from mcap.stream_reader import StreamReader
-
 from alqg_ros.bag.errors import BagFormatError
 from alqg_ros.bag.metadata import QosProfile
 from alqg_ros.bag.writer import BagWriter
+from mcap.stream_reader import StreamReader
 
 
 def find_storage_file(bag: str) -> str:

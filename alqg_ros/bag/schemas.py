@@ -20,6 +20,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 from alqg_ros.bag.errors import BagFormatError
 
+
 #: rosbag2's pattern for field types in a .msg file (``foo_msgs/Bar`` in ``foo_msgs/Bar[] bar``).
 MSG_FIELD_TYPE_REGEX = re.compile(r'(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+')
 

@@ -26,13 +26,13 @@ import threading
 import time
 from typing import Dict, Iterable, List, Optional, Sequence
 
-from mcap.writer import CompressionType, Writer
-
 from alqg_ros.bag.errors import BagError, BagFormatError, BagWriteError
 from alqg_ros.bag.metadata import (
     bag_metadata, dump_yaml, metadata_yaml, QosProfile, serialize_qos_profiles, TopicInfo)
 from alqg_ros.bag.schemas import MessageDefinitions, trim_cdr_padding
 from alqg_ros.core.errors import InputTypeError, ParameterError
+from mcap.writer import CompressionType, Writer
+
 
 #: Chunk compressions accepted by :class:`BagWriter`.
 COMPRESSIONS = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,

@@ -34,6 +34,11 @@ import threading
 import time
 from typing import Dict, List, Optional, Sequence
 
+from alqg_ros.bag.errors import BagError, BagWriteError
+from alqg_ros.bag.metadata import DURATION_INFINITE_NS, QosProfile
+from alqg_ros.bag.offload import OffloadedBagWriter
+from alqg_ros.bag.writer import BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZE
+from alqg_ros.core.errors import ParameterError
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 import rclpy.executors
@@ -41,11 +46,6 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from alqg_ros.bag.errors import BagError, BagWriteError
-from alqg_ros.bag.metadata import DURATION_INFINITE_NS, QosProfile
-from alqg_ros.bag.offload import OffloadedBagWriter
-from alqg_ros.bag.writer import BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZE
-from alqg_ros.core.errors import ParameterError
 
 #: Topics recorded when neither ``topics`` nor ``topic_regex`` is set.
 DEFAULT_TOPIC_REGEX = r'/alqg/.*|/clock|/diagnostics'
