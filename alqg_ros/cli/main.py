@@ -5,6 +5,8 @@ import importlib
 import sys
 from typing import List, Optional
 
+from alqg_ros.ament_env import ensure_ament_prefix
+
 
 #: Subcommand name -> (module, one-line help). Each module defines ``add_arguments(parser)``
 #: and ``run(args) -> int``; modules are imported lazily so ``alqg sim`` never loads rclpy.
@@ -59,6 +61,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         Process exit code.
 
     """
+    ensure_ament_prefix()
     args = build_parser().parse_args(argv)
     if getattr(args, '_missing', False):
         print(f'alqg {args.command}: not available in this build', file=sys.stderr)

@@ -34,6 +34,7 @@ import threading
 import time
 from typing import Dict, List, Optional, Sequence
 
+from alqg_ros.ament_env import ensure_ament_prefix
 from alqg_ros.bag.errors import BagError, BagWriteError
 from alqg_ros.bag.metadata import DURATION_INFINITE_NS, QosProfile
 from alqg_ros.bag.offload import OffloadedBagWriter
@@ -653,6 +654,7 @@ def main(args: Optional[List[str]] = None) -> int:
 
     """
     from rclpy.signals import SignalHandlerOptions
+    ensure_ament_prefix()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = []
 
