@@ -25,15 +25,13 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <exec_depend>python3-zstandard</exec_depend>
-  <exec_depend>python3-lz4</exec_depend>
-  <!-- mcap and mcap-ros2-support have no rosdep keys; they come from PyPI (requirements.txt). -->
+  <!-- mcap and mcap-ros2-support (with their zstandard and lz4) have no rosdep keys: they come
+       from PyPI (requirements.txt pins every version). -->
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
-  <test_depend>python3-hypothesis</test_depend>
-  <!-- python-control and rosbags (independent cross-checks) come from PyPI. -->
+  <!-- hypothesis, python-control and rosbags (independent cross-checks) come from PyPI. -->
 
   <export>
     <build_type>ament_python</build_type>
