@@ -8,7 +8,7 @@ import pytest
 
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-PATHS = [str(ROOT / name) for name in ('alqg_ros', 'test', 'benchmarks', 'setup.py')
+PATHS = [str(ROOT / name) for name in ('alqg_ros', 'test', 'benchmarks', 'tools', 'setup.py')
          if (ROOT / name).exists()]
 
 
