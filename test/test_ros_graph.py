@@ -18,10 +18,15 @@ from ros_helpers import overrides, ros_graph
 SERIES = ('x_true', 'y', 'x_hat', 'u', 'r', 'theta_hat', 'theta_true')
 
 
-def _scenario(name, duration=None):
+def _scenario(name, duration=None, adapter=None):
     scenario = load_scenario(name)
     if duration is not None:
         scenario = dataclasses.replace(scenario, duration=duration)
+    if adapter is not None:
+        controller = dataclasses.replace(
+            scenario.controller,
+            adapter=dataclasses.replace(scenario.controller.adapter, kind=adapter))
+        scenario = dataclasses.replace(scenario, controller=controller)
     return scenario
 
 
@@ -64,6 +69,22 @@ def test_full_lockstep_run_equals_the_offline_run():
     assert plant.counters['commands_applied'] == scenario.n_steps
     assert plant.counters['commands_missed'] == 0
     assert controller.counters['riccati_fallbacks'] == offline.meta['riccati_fallbacks']
+
+
+@pytest.mark.parametrize('name, adapter', [
+    ('step_change', 'rls'), ('voltage_limit', 'rls'), ('time_varying', 'oracle'),
+    ('adapted_integral', 'paper')])
+def test_issue5_experiments_run_through_the_graph_as_offline(name, adapter):
+    # The issue-5 options (RLS, oracle from the ground truth, integral action, voltage limit)
+    # cross the parameter mapping and DDS unchanged. step_change switches at 0.5 s: run past it.
+    scenario = _scenario(name, 0.55 if name == 'step_change' else 0.1, adapter)
+    offline = run_offline(scenario)
+    with ros_graph('events') as graph:
+        monitor, _, plant, _ = _build(graph, scenario)
+        assert graph.spin_until(lambda: plant.done and monitor.is_complete(scenario.n_steps),
+                                timeout=60.0)
+        record = monitor.build_record(scenario.n_steps)
+    _assert_equal_to_offline(record, offline)
 
 
 @pytest.mark.parametrize('name, executor', [
