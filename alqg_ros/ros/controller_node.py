@@ -112,7 +112,7 @@ class ControllerNode(Node):
         self.counters: Dict[str, int] = {
             'steps': 0, 'rejected_measurements': 0, 'rejected_references': 0,
             'stale_measurements': 0, 'riccati_fallbacks': 0, 'riccati_failures': 0,
-            'bound_hits': 0, 'restarts': 0, 'skipped_measurements': 0}
+            'bound_hits': 0, 'restarts': 0, 'skipped_measurements': 0, 'step_errors': 0}
         self.last_step: Optional[ControllerStep] = None
         self._last_level: Optional[int] = None
 
@@ -240,13 +240,19 @@ class ControllerNode(Node):
               theta_true: Optional[np.ndarray]) -> None:
         """One core step, then publish estimate, command, estimates and diagnostics."""
         controller = self._controller
-        if stamp == 0 or not controller.initialised:
-            controller.reset(y)
-            if stamp != 0:
-                self.get_logger().info(
-                    f'initialised from the measurement at step '
-                    f'{step_from_stamp_ns(stamp, self._dt)} (joined a running plant)')
-        step = controller.step(y, r, theta_true=theta_true)
+        try:
+            if stamp == 0 or not controller.initialised:
+                controller.reset(y)
+                if stamp != 0:
+                    self.get_logger().info(
+                        f'initialised from the measurement at step '
+                        f'{step_from_stamp_ns(stamp, self._dt)} (joined a running plant)')
+            step = controller.step(y, r, theta_true=theta_true)
+        except AlqgError as error:
+            # The inputs were checked already; whatever the core still refuses (for example a
+            # model without a stabilising Riccati solution at reset) costs this step, not the node.
+            self._reject('step_errors', stamp, error)
+            return
         self._last_stamp = stamp
         self.last_step = step
         self.counters['steps'] += 1
