@@ -206,7 +206,15 @@ class PlantNode(Node):
         """Integrate over one period with ``u`` held; finish or publish the next step."""
         plant = self._plant
         rates_before = plant.true_state[:2]
-        plant.step(u)
+        try:
+            plant.step(u)
+        except AlqgError as error:
+            # The command was checked; an integration the core refuses ends the run with a
+            # clear reason instead of an exception out of the executor.
+            self.failed = f'integration failed at step {plant.k}: {error}'
+            self.get_logger().error(self.failed)
+            self._finish()
+            return
         self._angles = self._angles + 0.5 * self._dt * (rates_before + plant.true_state[:2])
         self._waiting = False
         if self._n_steps is not None and plant.k >= self._n_steps:
