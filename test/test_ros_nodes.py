@@ -3,6 +3,7 @@
 import math
 
 from alqg_ros.core.controller import AdaptiveLqgController, ControllerConfig
+from alqg_ros.core.errors import NonFiniteError
 from alqg_ros.core.model import wheel_rates_from_twist
 from alqg_ros.core.plant import Plant, PlantConfig
 from alqg_ros.core.reference import SquareWave
@@ -303,3 +304,22 @@ def test_reference_alone_follows_the_clock_and_cmd_vel(graph):
     assert graph.spin_until(lambda: len(received) == 129)
     expected = wheel_rates_from_twist(0.2, 0.5)
     assert np.array_equal(conversions.setpoint_from_joint_state(received[-1])[1], expected)
+
+
+class _RefusingPlant(Plant):
+    """A core plant whose integration refuses every step (as for a diverged truth)."""
+
+    def step(self, u):
+        raise NonFiniteError('true state is not finite (test)')
+
+
+def test_plant_alone_ends_the_run_with_a_reason_when_the_core_refuses_a_step(graph):
+    probe = graph.add(Probe(context=graph.context))
+    plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
+        {'duration': 0.0})))
+    assert graph.spin_until(lambda: plant.started)
+    plant._plant = _RefusingPlant(plant.plant.config)
+    probe.pub['command'].publish(conversions.array_message([1.0, 1.0]))
+    assert graph.spin_until(lambda: plant.done)
+    assert 'integration failed at step 0' in plant.failed
+    assert 'not finite' in plant.failed

@@ -135,7 +135,7 @@ class PlantNode(Node):
 
     @property
     def failed(self) -> Optional[str]:
-        """Return why the plant gave up (startup timeout), else None."""
+        """Return why the plant gave up (startup timeout, failed integration), else None."""
         return getattr(self, '_failure', None)
 
     def _on_parameters(self, changes: Dict[str, Any]) -> Optional[str]:
@@ -211,8 +211,8 @@ class PlantNode(Node):
         except AlqgError as error:
             # The command was checked; an integration the core refuses ends the run with a
             # clear reason instead of an exception out of the executor.
-            self.failed = f'integration failed at step {plant.k}: {error}'
-            self.get_logger().error(self.failed)
+            self._failure = f'integration failed at step {plant.k}: {error}'
+            self.get_logger().error(self._failure)
             self._finish()
             return
         self._angles = self._angles + 0.5 * self._dt * (rates_before + plant.true_state[:2])
