@@ -37,11 +37,12 @@ from typing import Optional, Tuple
 
 from alqg_ros.core.adapters import AdapterConfig, AdapterInput, make_adapter
 from alqg_ros.core.errors import InputTypeError, ParameterError, RiccatiError
-from alqg_ros.core.kalman import (_discretise_observer, DISCRETISATIONS, kalman_gain, PAPER_F,
-                                  PAPER_V, PAPER_W)
-from alqg_ros.core.lqr import control_law, feedforward_matrices, lqr_gain, PAPER_Q, PAPER_R
-from alqg_ros.core.model import (C_MATRIX, check_theta, DEFAULT_CONSTANTS, input_matrix,
-                                 N_INPUTS, N_STATES, RobotConstants, system_matrices)
+from alqg_ros.core.kalman import (_ObserverDiscretiser, DISCRETISATIONS, PAPER_F, PAPER_V,
+                                  PAPER_W)
+from alqg_ros.core.lqr import _FeedforwardMaps, _GainFormula, control_law, PAPER_Q, PAPER_R
+from alqg_ros.core.model import (_inverse_inertia, _state_matrix, _trusted_theta, C_MATRIX,
+                                 check_theta, DEFAULT_CONSTANTS, input_matrix, N_INPUTS,
+                                 N_STATES, RobotConstants)
 from alqg_ros.core.riccati import WarmCareSolver
 from alqg_ros.core.validation import as_array, as_matrix, positive_scalar
 import numpy as np
@@ -250,6 +251,17 @@ class AdaptiveLqgController:
         else:
             self._lqr_solver = WarmCareSolver(self.config.q, self.config.r)
         self._kalman_solver = WarmCareSolver(self.config.process_noise, self.config.w)
+        # Per-step work on quantities fixed by the configuration, computed once (the same
+        # operations as lqr_gain, kalman_gain, feedforward_matrices, discretise_observer).
+        self._c_t = C_MATRIX.T.copy()
+        self._lqr_formula = _GainFormula(
+            (self._b_aug if self._integral_on else self._b).T, self.config.r, negate=True)
+        self._kalman_formula = _GainFormula(C_MATRIX, self.config.w, negate=False)
+        self._feedforward = _FeedforwardMaps(_inverse_inertia(self.config.constants), self._b)
+        self._discretiser = _ObserverDiscretiser(self._b, C_MATRIX, self.config.dt,
+                                                 self.config.observer_discretisation)
+        self._no_limit = np.zeros(N_INPUTS, dtype=bool)
+        self._no_limit.setflags(write=False)
         self._adapter = make_adapter(self.config.adapter, self.config.constants)
         self._integral_gain: Optional[np.ndarray] = None
         self._z = np.zeros(N_INPUTS)
@@ -341,7 +353,8 @@ class AdaptiveLqgController:
 
     def _update_model(self, theta: np.ndarray) -> bool:
         """Rebuild A(theta), both gains and the discrete observer; return True on fallback."""
-        a, b = system_matrices(theta, self.config.constants)
+        a = _state_matrix(_trusted_theta(theta), self.config.constants)
+        b = self._b
         if self._integral_on:
             a_aug = np.zeros((N_STATES + N_INPUTS, N_STATES + N_INPUTS))
             a_aug[:N_STATES, :N_STATES] = a
@@ -349,19 +362,19 @@ class AdaptiveLqgController:
             lqr = self._lqr_solver.solve(a_aug, self._b_aug)
         else:
             lqr = self._lqr_solver.solve(a, b)
-        kalman = self._kalman_solver.solve(a.T, C_MATRIX.T)
+        kalman = self._kalman_solver.solve(a.T, self._c_t)
         self._a = a
         self._model_theta = theta.copy()
+        self._model_key = theta.tolist()
         if self._integral_on:
-            gain = lqr_gain(lqr.X, self._b_aug, self.config.r)
+            gain = self._lqr_formula.gain(lqr.X)       # eq. 1.15
             self._lqr_gain = gain[:, :N_STATES]
             self._integral_gain = gain[:, N_STATES:]
         else:
-            self._lqr_gain = lqr_gain(lqr.X, b, self.config.r)
-        self._kalman_gain = kalman_gain(kalman.X, C_MATRIX, self.config.w)
-        self._observer = _discretise_observer(a, b, self._kalman_gain, C_MATRIX, self.config.dt,
-                                              self.config.observer_discretisation)
-        self._state_map, self._input_map = feedforward_matrices(a, b)
+            self._lqr_gain = self._lqr_formula.gain(lqr.X)  # eq. 1.15
+        self._kalman_gain = self._kalman_formula.gain(kalman.X).T  # eq. 1.20
+        self._observer = self._discretiser.discretise(a, self._kalman_gain)
+        self._state_map, self._input_map = self._feedforward.maps(a)
         return bool(lqr.fallback or kalman.fallback)
 
     def step(self, y: np.ndarray, r: np.ndarray,
@@ -401,7 +414,7 @@ class AdaptiveLqgController:
             u_prev=self._u_prev, y_prev=self._y_prev, theta_true=theta_true))
         self._theta = adapted.theta
         fallback = failed = False
-        if not np.array_equal(self._theta, self._model_theta):
+        if self._theta.tolist() != self._model_key:  # as np.array_equal, without its cost
             try:
                 fallback = self._update_model(self._theta)
             except RiccatiError:

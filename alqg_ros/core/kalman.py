@@ -144,6 +144,41 @@ def discretise_observer(a: np.ndarray, b: np.ndarray, g: np.ndarray, c: np.ndarr
     return _discretise_observer(a, b, g, c, dt, method)
 
 
+class _ObserverDiscretiser:
+    """
+    :func:`_discretise_observer` for a fixed ``B``, ``C`` and period (the controller's path).
+
+    The augmented matrix of the ``'zoh'`` exponential is built in place of the ``hstack`` and
+    block copies, with the same entries as :func:`_discretise_observer` (``(A - G C) dt``,
+    ``B dt``, ``G dt``; ``G C`` is ``G`` itself when ``C`` is the identity), so the result is
+    the same to the bit.
+    """
+
+    def __init__(self, b: np.ndarray, c: np.ndarray, dt: float, method: str) -> None:
+        self._n, self._m = b.shape
+        self._c = None if np.array_equal(c, np.eye(*c.shape)) else c.copy()
+        self._dt = dt
+        self._method = method
+        self._b = b.copy()
+        width = self._m + c.shape[0]
+        self._template = np.zeros((self._n + width, self._n + width))
+        self._template[:self._n, self._n:self._n + self._m] = b * dt
+
+    def discretise(self, a: np.ndarray, g: np.ndarray) -> ObserverMatrices:
+        """Return the discrete observer of eq. 1.19 for the model ``a`` and Kalman gain ``g``."""
+        n, m, dt = self._n, self._m, self._dt
+        a_obs = a - (g if self._c is None else np.dot(g, self._c))
+        if self._method == 'euler':
+            return _discretise_observer(a, self._b, g, np.eye(n) if self._c is None else self._c,
+                                        dt, 'euler')
+        augmented = self._template.copy()
+        augmented[:n, :n] = a_obs * dt
+        augmented[:n, n + m:] = g * dt
+        block = expm(augmented)
+        return ObserverMatrices(phi=block[:n, :n], gamma_u=block[:n, n:n + m],
+                                gamma_y=block[:n, n + m:])
+
+
 def _discretise_observer(a: np.ndarray, b: np.ndarray, g: np.ndarray, c: np.ndarray,
                          dt: float, method: str) -> ObserverMatrices:
     """Discretise eq. 1.19 without checking the inputs (the controller's per-step path)."""

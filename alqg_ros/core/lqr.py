@@ -94,6 +94,39 @@ def feedforward_matrices(a: ArrayLike, b: ArrayLike) -> Tuple[np.ndarray, np.nda
     return np.vstack([np.eye(2), torque_map]), input_map
 
 
+class _FeedforwardMaps:
+    """
+    :func:`feedforward_matrices` for models whose ``A12`` and ``B`` are fixed (the controller).
+
+    ``A12 = L^-1`` and ``B`` do not depend on ``theta`` (eq. 1.9), so their inverses are
+    computed once; :meth:`maps` then costs three 2x2 products and gives exactly the arrays of
+    :func:`feedforward_matrices` (the same operations on the same operands).
+    """
+
+    def __init__(self, a12: np.ndarray, b: np.ndarray) -> None:
+        b = as_array(b, 'B', (4, 2))
+        if (b[:2, :] != 0.0).any():
+            raise ParameterError(f'eqs. 1.13-1.14 need B1 = 0, got B1 = {b[:2, :].tolist()}')
+        self._b = b.copy()
+        self._a12 = as_array(a12, 'A12', (2, 2)).copy()
+        self._neg_inv_a12 = -_inverse_2x2(self._a12, 'A12')
+        self._neg_inv_b2 = -_inverse_2x2(b[2:, :], 'B2')
+
+    def maps(self, a: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        """Return ``(state_map, input_map)`` for a model ``a`` with the fixed ``A12``."""
+        if (a[2:, :2] != 0.0).any() or (a[:2, 2:] != self._a12).any():
+            return feedforward_matrices(a, self._b)
+        torque_map = np.dot(self._neg_inv_a12, a[:2, :2])                    # eq. 1.13
+        input_map = np.dot(self._neg_inv_b2, np.dot(a[2:, 2:], torque_map))  # eq. 1.14
+        state_map = np.empty((4, 2))
+        state_map[:2] = _EYE2
+        state_map[2:] = torque_map
+        return state_map, input_map
+
+
+_EYE2 = np.eye(2)
+
+
 def _inverse_2x2(m: np.ndarray, name: str) -> np.ndarray:
     """Invert a 2x2 block in closed form (a tenth of the cost of LAPACK at this size)."""
     det = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
@@ -126,6 +159,35 @@ def lqr_gain(m: np.ndarray, b: np.ndarray, r: np.ndarray) -> np.ndarray:
     b = as_matrix(b, 'B', rows=m.shape[0])
     r = as_matrix(r, 'R', rows=b.shape[1], cols=b.shape[1])
     return -np.linalg.solve(r, b.T @ m)
+
+
+class _GainFormula:
+    """
+    ``K = -R^-1 B^T M`` (eq. 1.15) or ``G = P C^T W^-1`` (eq. 1.20) for fixed ``B, R``.
+
+    With a diagonal weight the solve is a product with the reciprocals of its diagonal, which
+    is what LAPACK's ``gesv`` computes for a diagonal matrix (the triangular solve multiplies
+    by the inverted pivots), so the gains equal :func:`lqr_gain` and
+    :func:`alqg_ros.core.kalman.kalman_gain` (bit for bit with this numpy's OpenBLAS; to a
+    rounding otherwise). A non-diagonal weight is solved as they do.
+    """
+
+    def __init__(self, left: np.ndarray, weight: np.ndarray, negate: bool) -> None:
+        self._left = None if np.array_equal(left, np.eye(*left.shape)) else left.copy()
+        self._weight = weight.copy()
+        diagonal = np.diag(weight)
+        self._reciprocal = (1.0 / diagonal)[:, None] if np.array_equal(
+            weight, np.diag(diagonal)) else None
+        self._negate = negate
+
+    def gain(self, x: np.ndarray) -> np.ndarray:
+        """Return ``-W^-1 left x`` (negate) or ``W^-1 left x``, shape (rows of left, n)."""
+        rhs = x if self._left is None else np.dot(self._left, x)
+        if self._reciprocal is not None:
+            out = rhs * self._reciprocal
+        else:
+            out = np.linalg.solve(self._weight, rhs)
+        return -out if self._negate else out
 
 
 def control_law(k: np.ndarray, x_hat: np.ndarray, x_ref: np.ndarray,

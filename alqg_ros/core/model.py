@@ -154,14 +154,34 @@ def system_matrices(theta: ArrayLike,
         ``[[0], [K_g]]``.
 
     """
-    theta = check_theta(theta)
+    return _state_matrix(check_theta(theta), constants), input_matrix(constants)
+
+
+def _state_matrix(theta: np.ndarray, constants: RobotConstants) -> np.ndarray:
+    """Return A(theta) of eq. 1.9 for a ``theta`` that :func:`check_theta` has accepted."""
     l_inv = _inverse_inertia(constants)
     a = np.zeros((N_STATES, N_STATES))
     a[:2, :2] = -theta[0] * l_inv
     a[:2, 2:] = l_inv
     a[2, 2] = constants.bandwidth_sign * theta[1]
     a[3, 3] = constants.bandwidth_sign * theta[2]
-    return a, input_matrix(constants)
+    return a
+
+
+def _trusted_theta(theta: np.ndarray, name: str = 'theta') -> np.ndarray:
+    """
+    Return ``theta`` when it is a valid parameter vector, else :func:`check_theta` of it.
+
+    The fast path (a float64 array of shape (3,), finite and >= 0, as every adapter returns)
+    accepts exactly what :func:`check_theta` accepts without copying; anything else goes
+    through :func:`check_theta`, which converts it or raises its errors.
+    """
+    if type(theta) is np.ndarray and theta.dtype == np.float64 and theta.shape == (N_PARAMS,):
+        k_f, k_bw_r, k_bw_l = theta.tolist()
+        if (k_f >= 0.0 and k_bw_r >= 0.0 and k_bw_l >= 0.0
+                and math.isfinite(k_f + k_bw_r + k_bw_l)):
+            return theta
+    return check_theta(theta, name)
 
 
 @lru_cache(maxsize=8)

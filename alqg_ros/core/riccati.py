@@ -52,6 +52,9 @@ _CONTRACTION_MIN_STEP = 1e-10
 
 _GESV = scipy.linalg.get_lapack_funcs('gesv', dtype=np.float64)
 _POTRF = scipy.linalg.get_lapack_funcs('potrf', dtype=np.float64)
+#: ``numpy.dot`` computes the same BLAS products as ``@`` with about half the call overhead on
+#: 4x4 operands, which dominates the per-step cost here (docs/riccati.md, "Per-step cost").
+_dot = np.dot
 
 
 @dataclass(frozen=True)
@@ -222,16 +225,16 @@ def relative_residual(a: np.ndarray, g: np.ndarray, q: np.ndarray, x: np.ndarray
 def _residual_terms(a: np.ndarray, g: np.ndarray, q: np.ndarray, x: np.ndarray,
                     q_norm: Optional[float] = None) -> Tuple[float, np.ndarray, np.ndarray]:
     """Return ``(relative residual, residual matrix, X G X)`` (flat dot products: fast)."""
-    ax = a.T @ x
-    xgx = x @ (g @ x)
+    ax = _dot(a.T, x)
+    xgx = _dot(x, _dot(g, x))
     res = ax + ax.T - xgx + q
     f_ax = ax.ravel()
     f_xgx = xgx.ravel()
     f_res = res.ravel()
     if q_norm is None:
         q_norm = math.sqrt(float(q.ravel() @ q.ravel()))
-    den = 2.0 * math.sqrt(float(f_ax @ f_ax)) + math.sqrt(float(f_xgx @ f_xgx)) + q_norm
-    rel = math.sqrt(float(f_res @ f_res)) / den if den > 0.0 else 0.0
+    den = (2.0 * math.sqrt(f_ax.dot(f_ax)) + math.sqrt(f_xgx.dot(f_xgx))) + q_norm
+    rel = math.sqrt(f_res.dot(f_res)) / den if den > 0.0 else 0.0
     return rel, res, xgx
 
 
@@ -254,7 +257,7 @@ def is_hurwitz(m: np.ndarray) -> bool:
 
 
 def _verify(a: np.ndarray, g: np.ndarray, q: np.ndarray, x: np.ndarray,
-            iterate: bool = False, q_norm: Optional[float] = None
+            iterate: bool = False, q_norm: Optional[float] = None, definite: bool = False
             ) -> Tuple[Optional[np.ndarray], float, str]:
     """
     Verify a candidate; return ``(symmetric x or None, relative residual, reason)``.
@@ -267,6 +270,8 @@ def _verify(a: np.ndarray, g: np.ndarray, q: np.ndarray, x: np.ndarray,
     always applies; otherwise the eigenvalues of ``acl`` decide. ``iterate=True`` skips the
     finiteness and symmetry checks for Newton-Kleinman iterates, which are finite (checked by
     :func:`newton_kleinman`) and symmetric by construction (:func:`solve_lyapunov`).
+    ``definite=True`` says that a Cholesky factorisation of this very ``x`` already succeeded
+    (Newton's first-iterate check), so it is not repeated.
     """
     if not iterate:
         if not math.isfinite(float(x.ravel() @ x.ravel())):
@@ -282,7 +287,7 @@ def _verify(a: np.ndarray, g: np.ndarray, q: np.ndarray, x: np.ndarray,
     rel, res, xgx = _residual_terms(a, g, q, x, q_norm)
     if not rel <= RESIDUAL_TOLERANCE:
         return None, rel, f'relative residual {rel:.3g} > {RESIDUAL_TOLERANCE:.0e}'
-    if _POTRF(x)[1] == 0 and _POTRF(q + xgx - res)[1] == 0:
+    if (definite or _POTRF(x)[1] == 0) and _POTRF(q + xgx - res)[1] == 0:
         return x, rel, ''
     acl = a - g @ x
     if is_hurwitz(acl):
@@ -358,8 +363,16 @@ def solve_lyapunov(a: np.ndarray, c: np.ndarray) -> np.ndarray:
         x = scipy.linalg.solve_continuous_lyapunov(a.T, -c)
         return 0.5 * (x + x.T)
     t, upper, full = _kronecker_tables(n)
+    return _lyapunov_small(a, c, t, upper, full, n)
+
+
+def _lyapunov_small(a: np.ndarray, c: np.ndarray, t: np.ndarray, upper: np.ndarray,
+                    full: np.ndarray, n: int) -> np.ndarray:
+    """Solve ``A^T X + X A + C = 0`` with the tables of :func:`_kronecker_tables` (n <= 6)."""
     big_n = upper.size
-    _, _, sol, info = _GESV((t @ a.ravel()).reshape(big_n, big_n), c.ravel()[upper])
+    # The operator matrix and the right-hand side are fresh arrays: gesv may overwrite them.
+    _, _, sol, info = _GESV(_dot(t, a.ravel()).reshape(big_n, big_n), c.ravel()[upper],
+                            overwrite_a=1, overwrite_b=1)
     if info != 0:
         raise np.linalg.LinAlgError(f'singular Lyapunov equation (gesv info {info})')
     return sol[full].reshape(n, n)
@@ -417,30 +430,57 @@ def newton_kleinman(a: np.ndarray, g: np.ndarray, q: np.ndarray, x0: np.ndarray,
     is only estimated from steps that shrank at least tenfold (the quadratic phase).
 
     """
+    x, iterations, reason, estimate, _ = _newton(a, g, q, x0, max_iterations, tolerance,
+                                                 check_first, contraction)
+    return x, iterations, reason, estimate
+
+
+def _newton(a: np.ndarray, g: np.ndarray, q: np.ndarray, x0: np.ndarray, max_iterations: int,
+            tolerance: float, check_first: bool, contraction: Optional[float]
+            ) -> Tuple[Optional[np.ndarray], int, str, Optional[float], bool]:
+    """
+    Run :func:`newton_kleinman`; also return whether the result passed a Cholesky check.
+
+    The fifth value is True when ``check_first`` factorised the returned iterate (the first
+    one) successfully, so that :func:`_verify` need not factorise it again.
+    """
+    n = a.shape[0]
+    small = n <= KRONECKER_MAX_N
+    if small:
+        t, upper, full = _kronecker_tables(n)
     x = x0
     prev_step = None
     estimate = contraction
+    definite = False
     for iteration in range(1, max_iterations + 1):
-        gx = g @ x
-        rhs = q + x @ gx
+        gx = _dot(g, x)
+        rhs = q + _dot(x, gx)
         acl = a - gx
         try:
-            x_new = solve_lyapunov(acl, rhs)
+            if small:
+                x_new = _lyapunov_small(acl, rhs, t, upper, full, n)
+            else:
+                x_new = solve_lyapunov(acl, rhs)
         except np.linalg.LinAlgError as error:
-            return None, iteration, str(error), estimate
+            return None, iteration, str(error), estimate, False
         d = (x_new - x).ravel()
         v = x_new.ravel()
-        norm_new = float(v @ v)
+        norm_new = float(v.dot(v))
         if not math.isfinite(norm_new):
-            return None, iteration, 'non-finite Newton iterate', estimate
-        step = math.sqrt(float(d @ d) / norm_new) if norm_new > 0.0 else 0.0
-        if check_first and iteration == 1 and _POTRF(x_new)[1] != 0:
-            if _POTRF(rhs)[1] == 0 or not is_hurwitz(acl):
-                return (None, iteration, 'the start does not stabilise A (A - G X0 not Hurwitz)',
-                        estimate)
+            return None, iteration, 'non-finite Newton iterate', estimate, False
+        step = math.sqrt(float(d.dot(d)) / norm_new) if norm_new > 0.0 else 0.0
+        definite = False
+        if check_first and iteration == 1:
+            if _POTRF(x_new)[1] != 0:
+                if _POTRF(rhs)[1] == 0 or not is_hurwitz(acl):
+                    return (None, iteration,
+                            'the start does not stabilise A (A - G X0 not Hurwitz)', estimate,
+                            False)
+            else:
+                definite = True
         x = x_new
         if step <= NEWTON_STEP_FLOOR:
-            return x, iteration, '', estimate
+            return x, iteration, '', estimate, definite
         if prev_step is not None:
             if step >= prev_step:
                 prev_step = step
@@ -451,10 +491,10 @@ def newton_kleinman(a: np.ndarray, g: np.ndarray, q: np.ndarray, x0: np.ndarray,
                 c = step / (prev_step * prev_step)
                 estimate = c if estimate is None else max(estimate, c)
         if estimate is not None and estimate * step * step <= tolerance:
-            return x, iteration, '', estimate
+            return x, iteration, '', estimate, definite
         prev_step = step
     return (None, max_iterations,
-            f'Newton-Kleinman did not converge in {max_iterations} steps', estimate)
+            f'Newton-Kleinman did not converge in {max_iterations} steps', estimate, False)
 
 
 def bass_initial(a: np.ndarray, g: np.ndarray) -> np.ndarray:
@@ -829,22 +869,23 @@ class WarmCareSolver:
         starts = [order] if order == 0 else [order, 0]
         iterations = 0
         for start in starts:
-            x0 = history[0] if start == 0 else _EXTRAPOLATION[start, :count] @ history[:count]
-            x, its, why, self._contraction = newton_kleinman(
-                a, g, self._q, x0.reshape(n, n),
-                max_iterations=self._max_iterations, tolerance=self._tolerance,
-                check_first=True, contraction=self._contraction)
+            x0 = history[0] if start == 0 else _dot(_EXTRAPOLATION[start, :count],
+                                                    history[:count])
+            x, its, why, self._contraction, definite = _newton(
+                a, g, self._q, x0.reshape(n, n), self._max_iterations, self._tolerance, True,
+                self._contraction)
             iterations += its
             if x is None:
                 continue
-            x, res, why = _verify(a, g, self._q, x, iterate=True, q_norm=self._q_norm)
+            x, res, why = _verify(a, g, self._q, x, iterate=True, q_norm=self._q_norm,
+                                  definite=definite)
             if x is None:
                 continue
             self._since_choice += 1
             if orders > 1 and (iterations > 1 or self._since_choice >= _ORDER_REVIEW_PERIOD):
                 # Which start would have been closest? Reviewed when this one needed more
                 # than one Newton step, and every _ORDER_REVIEW_PERIOD solves anyway.
-                errors = _EXTRAPOLATION[:orders, :count] @ history[:count] - x.ravel()
+                errors = _dot(_EXTRAPOLATION[:orders, :count], history[:count]) - x.ravel()
                 squared = (errors * errors).sum(axis=1).tolist()
                 self._order = squared.index(min(squared))
                 self._since_choice = 0
