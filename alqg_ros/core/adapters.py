@@ -254,13 +254,14 @@ class PaperAdapter:
             The new estimates and bound flags.
 
         """
-        error = data.x_hat - data.y
-        rate_error = {
-            'mean': 0.5 * (error[0] + error[1]),
-            'sum': error[0] + error[1],
-            'right': error[0],
-            'left': error[1],
-        }[self._config.friction_error]
+        error = (data.x_hat - data.y).tolist()
+        combine = self._config.friction_error
+        if combine == 'mean':
+            rate_error = 0.5 * (error[0] + error[1])
+        elif combine == 'sum':
+            rate_error = error[0] + error[1]
+        else:
+            rate_error = error[0] if combine == 'right' else error[1]
         drive = np.array([rate_error, error[2], error[3]])
         raw = data.theta + self._gamma * drive * data.theta
         theta, at_lower, at_upper = self._config.bounds.project(raw)

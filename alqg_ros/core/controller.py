@@ -39,7 +39,7 @@ from alqg_ros.core.adapters import AdapterConfig, AdapterInput, make_adapter
 from alqg_ros.core.errors import InputTypeError, ParameterError, RiccatiError
 from alqg_ros.core.kalman import (_ObserverDiscretiser, DISCRETISATIONS, PAPER_F, PAPER_V,
                                   PAPER_W)
-from alqg_ros.core.lqr import _FeedforwardMaps, _GainFormula, control_law, PAPER_Q, PAPER_R
+from alqg_ros.core.lqr import _FeedforwardMaps, _GainFormula, PAPER_Q, PAPER_R
 from alqg_ros.core.model import (_inverse_inertia, _state_matrix, _trusted_theta, C_MATRIX,
                                  check_theta, DEFAULT_CONSTANTS, input_matrix, N_INPUTS,
                                  N_STATES, RobotConstants)
@@ -47,6 +47,9 @@ from alqg_ros.core.riccati import WarmCareSolver
 from alqg_ros.core.validation import as_array, as_matrix, positive_scalar
 import numpy as np
 
+
+#: ``numpy.dot``: the products of ``@`` with half its call overhead on these small operands.
+_dot = np.dot
 
 #: How the observer is initialised at the first measurement.
 INITIAL_ESTIMATES = ('measurement', 'zero')
@@ -260,8 +263,6 @@ class AdaptiveLqgController:
         self._feedforward = _FeedforwardMaps(_inverse_inertia(self.config.constants), self._b)
         self._discretiser = _ObserverDiscretiser(self._b, C_MATRIX, self.config.dt,
                                                  self.config.observer_discretisation)
-        self._no_limit = np.zeros(N_INPUTS, dtype=bool)
-        self._no_limit.setflags(write=False)
         self._adapter = make_adapter(self.config.adapter, self.config.constants)
         self._integral_gain: Optional[np.ndarray] = None
         self._z = np.zeros(N_INPUTS)
@@ -419,12 +420,12 @@ class AdaptiveLqgController:
                 fallback = self._update_model(self._theta)
             except RiccatiError:
                 failed = True
-        x_ref = self._state_map @ r     # eq. 1.13
-        u_ref = self._input_map @ r     # eq. 1.14
-        u = control_law(self._lqr_gain, x_hat, x_ref, u_ref)
+        x_ref = _dot(self._state_map, r)     # eq. 1.13
+        u_ref = _dot(self._input_map, r)     # eq. 1.14
+        u = _dot(self._lqr_gain, x_hat - x_ref) + u_ref  # eq. 1.16 (as control_law)
         z = self._z
         if self._integral_on:
-            u = u + self._integral_gain @ z
+            u = u + _dot(self._integral_gain, z)
         u_unsaturated = u
         limit = self.config.voltage_limit
         if limit is not None:
@@ -440,7 +441,9 @@ class AdaptiveLqgController:
             saturated=saturated, integral=z.copy(), integral_gain=self._integral_gain)
         if self._integral_on:
             self._z = self._integrate(z, y[:N_INPUTS] - r, u, u_unsaturated, saturated)
-        self._x_hat = self._observer.propagate(x_hat, u, y)
+        observer = self._observer  # eq. 1.19 over the period (as ObserverMatrices.propagate)
+        self._x_hat = (_dot(observer.phi, x_hat) + _dot(observer.gamma_u, u)
+                       + _dot(observer.gamma_y, y))
         self._u_prev = u
         self._y_prev = y
         self._k += 1

@@ -17,7 +17,12 @@ from dataclasses import dataclass
 from alqg_ros.core.errors import ParameterError
 from alqg_ros.core.validation import as_matrix, positive_scalar
 import numpy as np
-from scipy.linalg import expm
+from scipy.linalg import bandwidth, expm
+
+try:  # the compiled steps of scipy.linalg.expm (scipy >= 1.9), see _expm
+    from scipy.linalg._matfuncs_expm import pade_UV_calc, pick_pade_structure
+except ImportError:  # pragma: no cover - other scipy versions use expm itself
+    pade_UV_calc = pick_pade_structure = None
 
 
 #: Sensor noise covariance of eq. 1.22.
@@ -144,6 +149,33 @@ def discretise_observer(a: np.ndarray, b: np.ndarray, g: np.ndarray, c: np.ndarr
     return _discretise_observer(a, b, g, c, dt, method)
 
 
+def _expm(a: np.ndarray) -> np.ndarray:
+    """
+    Return ``scipy.linalg.expm(a)`` of a square float64 matrix, without its per-call overhead.
+
+    ``expm`` wraps its compiled Pade steps (``pick_pade_structure``, ``pade_UV_calc``, then
+    ``s`` squarings) in a batch decorator and input handling that cost more than the steps on
+    a 10x10 matrix. For a matrix with non-zero entries both below and above the diagonal (the
+    observer's augmented matrix) this runs exactly the steps of ``expm``'s generic branch, so
+    the result is the same to the bit; any other matrix, or a scipy without these functions,
+    goes to ``expm`` itself.
+    """
+    if pick_pade_structure is None:
+        return expm(a)
+    lower, upper = bandwidth(a)
+    if lower == 0 or upper == 0:
+        return expm(a)
+    work = np.empty((5,) + a.shape)
+    work[0] = a
+    order, squarings = pick_pade_structure(work)
+    if order < 0 or pade_UV_calc(work, order) != 0:
+        return expm(a)  # expm raises the matching error
+    result = work[0]
+    for _ in range(squarings):
+        result = result @ result
+    return result
+
+
 class _ObserverDiscretiser:
     """
     :func:`_discretise_observer` for a fixed ``B``, ``C`` and period (the controller's path).
@@ -174,7 +206,7 @@ class _ObserverDiscretiser:
         augmented = self._template.copy()
         augmented[:n, :n] = a_obs * dt
         augmented[:n, n + m:] = g * dt
-        block = expm(augmented)
+        block = _expm(augmented)
         return ObserverMatrices(phi=block[:n, :n], gamma_u=block[:n, n:n + m],
                                 gamma_y=block[:n, n + m:])
 

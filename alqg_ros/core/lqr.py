@@ -100,22 +100,22 @@ class _FeedforwardMaps:
 
     ``A12 = L^-1`` and ``B`` do not depend on ``theta`` (eq. 1.9), so their inverses are
     computed once; :meth:`maps` then costs three 2x2 products and gives exactly the arrays of
-    :func:`feedforward_matrices` (the same operations on the same operands).
+    :func:`feedforward_matrices` (the same operations on the same operands). The models must
+    be built by :func:`alqg_ros.core.model.system_matrices` (or its private core) with the
+    constants whose ``L^-1`` is ``a12``: then ``A21 = 0`` and ``A12 = a12`` by construction,
+    which :meth:`maps` does not re-check (the controller's per-step path).
     """
 
     def __init__(self, a12: np.ndarray, b: np.ndarray) -> None:
         b = as_array(b, 'B', (4, 2))
         if (b[:2, :] != 0.0).any():
             raise ParameterError(f'eqs. 1.13-1.14 need B1 = 0, got B1 = {b[:2, :].tolist()}')
-        self._b = b.copy()
         self._a12 = as_array(a12, 'A12', (2, 2)).copy()
         self._neg_inv_a12 = -_inverse_2x2(self._a12, 'A12')
         self._neg_inv_b2 = -_inverse_2x2(b[2:, :], 'B2')
 
     def maps(self, a: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
         """Return ``(state_map, input_map)`` for a model ``a`` with the fixed ``A12``."""
-        if (a[2:, :2] != 0.0).any() or (a[:2, 2:] != self._a12).any():
-            return feedforward_matrices(a, self._b)
         torque_map = np.dot(self._neg_inv_a12, a[:2, :2])                    # eq. 1.13
         input_map = np.dot(self._neg_inv_b2, np.dot(a[2:, 2:], torque_map))  # eq. 1.14
         state_map = np.empty((4, 2))

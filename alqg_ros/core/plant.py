@@ -348,6 +348,12 @@ class Plant:
         self._process_rng = np.random.default_rng(seeds[1])
         self._sensor_std = np.asarray(config.sensor_noise_std)
         self._process_std = np.asarray(config.process_noise_std)
+        self._sensor_noise = bool(np.any(self._sensor_std > 0.0))
+        self._process_noise = bool(np.any(self._process_std > 0.0))
+        truth = config.truth
+        self._use_rk = config.integrator.method == 'rk45' or (
+            config.integrator.method == 'auto' and truth.varies_continuously)
+        self._has_breakpoints = truth.variation == 'step'
         self._x = np.asarray(config.x0, dtype=np.float64).copy()
         self._k = 0
         self._y: Optional[np.ndarray] = None
@@ -396,7 +402,7 @@ class Plant:
         """
         if self._y is None:
             y = self._x.copy()
-            if np.any(self._sensor_std > 0.0):
+            if self._sensor_noise:
                 y += self._sensor_std * self._sensor_rng.standard_normal(N_STATES)
             self._y = y
         return self._y.copy()
@@ -423,19 +429,22 @@ class Plant:
         """
         u = as_array(u, 'u', (N_INPUTS,))
         dt = self._config.dt
-        t0 = self.t
+        t0 = step_time(self._k, dt)
         t1 = step_time(self._k + 1, dt)
         truth = self._config.truth
-        method = self._config.integrator.method
-        if method == 'rk45' or (method == 'auto' and truth.varies_continuously):
+        if self._use_rk:
             x = self._integrate_rk(self._x, u, t0, t1)
+        elif not self._has_breakpoints:
+            # Constant truth: one exact step (the loop below with edges (t0, t1)).
+            ad, bd = self._exact_matrices(truth.scale(0.5 * (t0 + t1)), t1 - t0)
+            x = np.dot(ad, self._x) + np.dot(bd, u)
         else:
             x = self._x
             edges = (t0,) + truth.breakpoints(t0, t1) + (t1,)
             for start, end in zip(edges[:-1], edges[1:]):
                 ad, bd = self._exact_matrices(truth.scale(0.5 * (start + end)), end - start)
-                x = ad @ x + bd @ u
-        if np.any(self._process_std > 0.0):
+                x = np.dot(ad, x) + np.dot(bd, u)
+        if self._process_noise:
             x = x + self._process_std * math.sqrt(dt) * self._process_rng.standard_normal(
                 N_STATES)
         self._x = np.asarray(x, dtype=np.float64)
@@ -463,7 +472,7 @@ class Plant:
 
     def _exact_matrices(self, scale: Tuple[float, float, float],
                         h: float) -> Tuple[np.ndarray, np.ndarray]:
-        key = (tuple(scale), h)
+        key = (scale if type(scale) is tuple else tuple(scale), h)
         cached = self._exact_cache.get(key)
         if cached is None:
             n, m = N_STATES, N_INPUTS

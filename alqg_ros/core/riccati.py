@@ -98,6 +98,13 @@ class CareSolution:
 def _matrix(value: ArrayLike, name: str, rows: Optional[int] = None,
             cols: Optional[int] = None) -> np.ndarray:
     """Convert ``value`` to a finite 2-D float64 array, checking the shape where given."""
+    if (type(value) is np.ndarray and value.dtype == np.float64 and value.ndim == 2
+            and value.shape[0] == rows and value.shape[1] == cols and value.size):
+        # The per-step case (a float64 matrix of the expected shape): only finiteness is left.
+        flat = value.ravel()
+        if math.isfinite(flat.dot(flat)) or np.isfinite(value).all():
+            return value
+        raise NonFiniteError(f'{name} must be finite, got {value.tolist()}')
     try:
         array = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as error:

@@ -1,5 +1,6 @@
 """Input checks shared by the core's public functions."""
 
+import math
 from typing import Optional, Sequence, Tuple, Union
 
 from alqg_ros.core.errors import InputTypeError, NonFiniteError, ParameterError, ShapeError
@@ -45,7 +46,10 @@ def as_array(value: ArrayLike, name: str, shape: Tuple[int, ...]) -> np.ndarray:
         ) from error
     if array.shape != shape:
         raise ShapeError(f'{name} must have shape {shape}, got shape {array.shape}')
-    if not np.isfinite(array).all():
+    # A sum of squares is finite exactly when every entry is finite, unless squares overflow:
+    # one dot product (cheaper than isfinite().all() on small arrays), the exact test after.
+    flat = array.ravel()
+    if not math.isfinite(flat.dot(flat)) and not np.isfinite(array).all():
         raise NonFiniteError(f'{name} must be finite, got {array.tolist()}')
     return array
 
