@@ -11,12 +11,15 @@ every publisher offers reliable, transient_local if every publisher offers it (s
 ``/clock`` and reference samples published before discovery are still recorded), and a
 keep_all history by default so the reader queue never drops.
 
-Each message is written with ``log_time`` = receive time (system clock, or ``/clock`` when
-``use_sim_time`` is true, as rosbag2 does). With ``executor:=single message_info:=true``,
-``publish_time`` is the publisher's source timestamp and ``sequence`` its publication sequence
-number, from the rclpy message info; the default ``executor:=events`` (rclpy's
-EventsExecutor, markedly cheaper per message) cannot deliver message info in rclpy 7.1, so
-there ``publish_time`` = ``log_time`` and ``sequence`` = 0 (see docs/bags.md).
+By default (``poll_period`` > 0) the subscriptions are hidden from the executor: nothing in
+Python runs per arriving message. A timer takes every queued message of every subscription
+each ``poll_period`` seconds, in one batch, with its rmw message info; ``log_time`` is then
+the middleware's receive timestamp (system clock; with ``use_sim_time`` the ROS clock at the
+take). With ``message_info:=true`` ``publish_time`` is the publisher's source timestamp and
+``sequence`` its publication sequence number; otherwise ``publish_time`` = ``log_time`` and
+``sequence`` = 0, as rosbag2 writes without message info. ``poll_period:=0`` restores one
+executor callback per message (then ``message_info:=true`` needs ``executor:=single``:
+rclpy 7.1's EventsExecutor cannot deliver message info to a callback; docs/bags.md).
 
 By default the bag is written by a helper process (``offload_writer``) so that the callbacks
 only queue bytes. SIGINT and SIGTERM (to the recorder or its whole process group) drain the
@@ -32,7 +35,7 @@ import signal
 import sys
 import threading
 import time
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, Iterator, List, Optional, Sequence
 
 from alqg_ros.ament_env import ensure_ament_prefix
 from alqg_ros.bag.errors import BagError, BagWriteError
@@ -50,6 +53,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 #: Topics recorded when neither ``topics`` nor ``topic_regex`` is set.
 DEFAULT_TOPIC_REGEX = r'/alqg/.*|/clock|/diagnostics'
+#: Seconds between batch takes of the subscriptions' queues (parameter ``poll_period``).
+DEFAULT_POLL_PERIOD = 0.02
 
 
 def default_bag_name() -> str:
@@ -189,10 +194,16 @@ class RecorderNode(Node):
     compression : str, optional
         ``zstd``, ``lz4`` or ``none`` chunk compression (parameter ``compression``).
     message_info : bool, optional
-        Take publish time and sequence number with each message (parameter
-        ``message_info``, default false because rclpy 7.1's ``EventsExecutor`` cannot deliver
-        message info; ``publish_time`` then equals the receive time). Pass ``True`` only if a
-        ``SingleThreadedExecutor`` (or another executor that supports it) spins the node.
+        Record the publishers' source time and sequence number as ``publish_time`` and
+        ``sequence`` (parameter ``message_info``, default false: ``publish_time`` then equals
+        the receive time and ``sequence`` is 0). With ``poll_period`` 0 (one callback per
+        message) pass ``True`` only if a ``SingleThreadedExecutor`` spins the node: rclpy
+        7.1's ``EventsExecutor`` cannot deliver message info to a callback.
+    offload_writer : bool, optional
+        Write the bag in a helper process (parameter ``offload_writer``, default true).
+    poll_period : float, optional
+        Seconds between batch takes of every subscription's queue (parameter
+        ``poll_period``); 0: one executor callback per message instead.
     node_name : str
         Node name.
     **node_kwargs
@@ -215,8 +226,8 @@ class RecorderNode(Node):
     def __init__(self, output_dir: Optional[str] = None, bag_name: Optional[str] = None,
                  topics: Optional[Sequence[str]] = None, topic_regex: Optional[str] = None,
                  compression: Optional[str] = None, message_info: Optional[bool] = None,
-                 offload_writer: Optional[bool] = None, node_name: str = 'recorder',
-                 **node_kwargs) -> None:
+                 offload_writer: Optional[bool] = None, poll_period: Optional[float] = None,
+                 node_name: str = 'recorder', **node_kwargs) -> None:
         """Declare the parameters, create the bag and start discovering topics."""
         overrides = list(node_kwargs.pop('parameter_overrides', []))
         given = {'output_dir': output_dir, 'bag_name': bag_name, 'topic_regex': topic_regex,
@@ -229,6 +240,8 @@ class RecorderNode(Node):
                                        bool(offload_writer)))
         if message_info is not None:
             overrides.append(Parameter('message_info', Parameter.Type.BOOL, bool(message_info)))
+        if poll_period is not None:
+            overrides.append(Parameter('poll_period', Parameter.Type.DOUBLE, float(poll_period)))
         if topics is not None:
             overrides.append(Parameter('topics', Parameter.Type.STRING_ARRAY, list(topics)))
         super().__init__(node_name, parameter_overrides=overrides, **node_kwargs)
@@ -250,6 +263,10 @@ class RecorderNode(Node):
             description='close a chunk at the latest this many seconds after it opened'))
         declare('discovery_period', 0.05, ParameterDescriptor(
             description='seconds between polls of the graph for new topics'))
+        declare('poll_period', DEFAULT_POLL_PERIOD, ParameterDescriptor(
+            description='seconds between batch takes of the subscriptions (no Python runs per '
+                        'message); 0: one executor callback per message',
+            dynamic_typing=True))
         declare('history', 'keep_all', ParameterDescriptor(
             description='subscription history: keep_all or keep_last'))
         declare('depth', 10000, ParameterDescriptor(description='depth for keep_last'))
@@ -261,11 +278,10 @@ class RecorderNode(Node):
             description='write the bag in a helper process; the recording thread only queues '
                         'bytes (alqg_ros.bag.offload)'))
         declare('executor', 'events', ParameterDescriptor(
-            description='events (rclpy EventsExecutor, the faster; needs message_info:=false) '
-                        'or single (SingleThreadedExecutor)'))
+            description='events (rclpy EventsExecutor) or single (SingleThreadedExecutor)'))
         declare('message_info', False, ParameterDescriptor(
-            description='take the message info (publish time, sequence number) with each '
-                        "message; rclpy 7.1's EventsExecutor cannot deliver it"))
+            description='record publish time and sequence number from the message info; with '
+                        "poll_period:=0, rclpy 7.1's EventsExecutor cannot deliver it"))
 
         value = self.get_parameter
         out_dir = value('output_dir').value
@@ -284,6 +300,11 @@ class RecorderNode(Node):
         period = float(value('discovery_period').value)
         if not period > 0:
             raise ParameterError(f'discovery_period must be > 0 s, got {period}')
+        poll = value('poll_period').value
+        if isinstance(poll, bool) or not isinstance(poll, (int, float)) or not poll >= 0:
+            raise ParameterError(f'poll_period must be a number of seconds >= 0, got {poll!r}')
+        poll = float(poll)
+        self._polling = poll > 0
         topics_param = self.get_parameter_or('topics', Parameter('topics', value=[]))
         self._topic_list = [t for t in (topics_param.value or []) if t]
         regex = value('topic_regex').value
@@ -299,9 +320,9 @@ class RecorderNode(Node):
         if value('executor').value not in ('single', 'events'):
             raise ParameterError(
                 f'executor must be single or events, got {value("executor").value!r}')
-        if value('executor').value == 'events' and self._with_info:
-            raise ParameterError('executor:=events cannot deliver message info in rclpy 7.1; '
-                                 'set message_info:=false (publish_time = receive time)')
+        if value('executor').value == 'events' and self._with_info and not self._polling:
+            raise ParameterError('executor:=events cannot deliver message info to a callback '
+                                 'in rclpy 7.1; set poll_period > 0 or message_info:=false')
         custom_data = {}
         custom = self.get_parameter_or('custom_data', Parameter('custom_data', value=[]))
         for entry in custom.value or []:
@@ -325,18 +346,34 @@ class RecorderNode(Node):
         self.taken_directly = 0
         self.error: Optional[BaseException] = None
         self._discovery_timer = self.create_timer(period, self._on_timer)
+        self._poll_timer = self.create_timer(poll, self._on_poll) if self._polling else None
         self.get_logger().info(f'recording to {self.writer.path}')
         self.discover()
+
+    @property
+    def subscriptions(self) -> Iterator[object]:
+        """
+        Subscriptions an executor should dispatch: none while polling (the timer takes them).
+
+        Yields
+        ------
+        rclpy.subscription.Subscription
+            With ``poll_period`` 0, every recording subscription.
+
+        """
+        if not getattr(self, '_polling', False):
+            yield from super().subscriptions
+
+    def _on_poll(self) -> None:
+        self.take_pending()
 
     # -- discovery -------------------------------------------------------------------------
     def _on_timer(self) -> None:
         self.discover()
-        # Safety net: take whatever waits in a reader's queue without an executor event, so a
-        # quiet recorder's file is complete up to the last tick. (It was added for a loss of 3
-        # of 2400 messages that later turned out to be /alqg/cmd_vel's keep_last 10 publisher
-        # dropping a burst -- see docs/bags.md; it is kept because it costs one take per
-        # subscription per tick.)
-        self.taken_directly += self.take_pending()
+        if not self._polling:
+            # Safety net of the callback mode: take whatever waits in a reader's queue without
+            # an executor event, so a quiet recorder's file is complete up to the last tick.
+            self.taken_directly += self.take_pending()
         if self.error is None:
             try:
                 self.writer.maybe_flush()
@@ -416,6 +453,11 @@ class RecorderNode(Node):
         if not self._with_info:
             return lambda data: record(topic, data, None)
         return lambda data, info: record(topic, data, info)
+
+    @property
+    def polling(self) -> bool:
+        """Whether a timer takes the messages in batches (``poll_period`` > 0)."""
+        return self._polling
 
     @property
     def subscribed_topics(self) -> List[str]:
@@ -531,27 +573,49 @@ class RecorderNode(Node):
         """
         Record every message already waiting in the subscriptions' queues, without an executor.
 
+        This is the polling timer's work (one batch per ``poll_period``) and the last take of
+        :meth:`close`. Each message is written with its rmw message info: ``log_time`` = the
+        middleware's receive timestamp (or the ROS clock with ``use_sim_time``), and with
+        ``message_info`` the source timestamp and publication sequence number.
+
         Returns
         -------
         int
             Number of messages taken.
 
         """
+        if self.error is not None:
+            return 0
+        sim_time = self._sim_time
+        with_info = self._with_info
+        write = self.writer.write
         taken = 0
-        progress = True
-        while progress and self.error is None:
-            progress = False
+        try:
             for topic, sub in self._recorded.items():
                 if sub is None:
                     continue
-                with sub.handle:
-                    item = sub.handle.take_message(sub.msg_type, True)
-                if item is None:
-                    continue
-                progress = True
-                taken += 1
-                data, info = item
-                self._record_raw(topic, data, info if self._with_info else None)
+                handle, cls = sub.handle, sub.msg_type
+                with handle:
+                    take = handle.take_message
+                    item = take(cls, True)
+                    if item is None:
+                        continue
+                    sim_now = self._clock.now().nanoseconds if sim_time else None
+                    while item is not None:
+                        data, info = item
+                        log = sim_now if sim_time else (
+                            info.get('received_timestamp') or time.time_ns())
+                        if with_info:
+                            write(topic, data, log, info.get('source_timestamp') or log,
+                                  info.get('publication_sequence_number') or 0)
+                        else:
+                            write(topic, data, log, log, 0)
+                        taken += 1
+                        item = take(cls, True)
+        except BagError as error:
+            self.error = error
+            self.get_logger().error(f'recording stopped: {error}')
+        self.received += taken
         return taken
 
     def close(self) -> dict:
@@ -568,9 +632,10 @@ class RecorderNode(Node):
             The bag's ``rosbag2_bagfile_information``.
 
         """
-        if self._discovery_timer is not None:
-            self.destroy_timer(self._discovery_timer)
-            self._discovery_timer = None
+        for timer in (self._discovery_timer, self._poll_timer):
+            if timer is not None:
+                self.destroy_timer(timer)
+        self._discovery_timer = self._poll_timer = None
         self.take_pending()
         for taps in self._tapped.values():
             for pub, original in taps:
@@ -635,6 +700,7 @@ def drain(executor, node: RecorderNode, idle_rounds: int = 3, timeout: float = 0
     while quiet < idle_rounds and time.monotonic() < end:
         before = node.received
         executor.spin_once(timeout_sec=timeout)
+        node.take_pending()
         quiet = quiet + 1 if node.received == before else 0
 
 
@@ -682,7 +748,8 @@ def main(args: Optional[List[str]] = None) -> int:
             return 1
         node.get_logger().info(
             f'bag {node.bag_dir} finished: {info["message_count"]} messages '
-            f'({node.taken_directly} taken by the timer, not the executor)')
+            + ('' if node.polling else
+               f' ({node.taken_directly} taken by the timer, not the executor)'))
         executor.shutdown()
         node.destroy_node()
         return 0 if node.error is None else 1
