@@ -406,7 +406,7 @@ class AdaptiveLqgController:
         y = as_array(y, 'y', (N_STATES,))
         r = as_array(r, 'r', (N_INPUTS,))
         if theta_true is not None:
-            theta_true = check_theta(theta_true, 'theta_true')
+            theta_true = _trusted_theta(theta_true, 'theta_true')
         if self._x_hat is None:
             self.reset(y)
         x_hat = self._x_hat

@@ -13,11 +13,13 @@ tolerance. ``'euler'`` (one forward-Euler step) is available for comparison.
 """
 
 from dataclasses import dataclass
+import functools
+from typing import Tuple
 
 from alqg_ros.core.errors import ParameterError
 from alqg_ros.core.validation import as_matrix, positive_scalar
 import numpy as np
-from scipy.linalg import bandwidth, expm
+from scipy.linalg import expm
 
 try:  # the compiled steps of scipy.linalg.expm (scipy >= 1.9), see _expm
     from scipy.linalg._matfuncs_expm import pade_UV_calc, pick_pade_structure
@@ -160,11 +162,13 @@ def _expm(a: np.ndarray) -> np.ndarray:
     the result is the same to the bit; any other matrix, or a scipy without these functions,
     goes to ``expm`` itself.
     """
-    if pick_pade_structure is None:
+    if pick_pade_structure is None or a.ndim != 2 or a.shape[0] != a.shape[1] or (
+            a.dtype != np.float64):
         return expm(a)
-    lower, upper = bandwidth(a)
-    if lower == 0 or upper == 0:
-        return expm(a)
+    below, above = _triangle_indices(a.shape[0])
+    flat = a.ravel()
+    if not np.count_nonzero(flat[below]) or not np.count_nonzero(flat[above]):
+        return expm(a)  # triangular or diagonal: expm's own branches
     work = np.empty((5,) + a.shape)
     work[0] = a
     order, squarings = pick_pade_structure(work)
@@ -174,6 +178,13 @@ def _expm(a: np.ndarray) -> np.ndarray:
     for _ in range(squarings):
         result = result @ result
     return result
+
+
+@functools.lru_cache(maxsize=8)
+def _triangle_indices(n: int) -> Tuple[np.ndarray, np.ndarray]:
+    """Return the flat indices of the strictly lower and strictly upper triangles of n x n."""
+    rows, cols = np.tril_indices(n, -1)
+    return rows * n + cols, cols * n + rows
 
 
 class _ObserverDiscretiser:

@@ -20,7 +20,7 @@ from typing import Callable, List, Optional, Tuple
 
 from alqg_ros.core.errors import InputTypeError, NonFiniteError, ParameterError, RiccatiError
 from alqg_ros.core.errors import ShapeError
-from alqg_ros.core.validation import ArrayLike
+from alqg_ros.core.validation import _all_finite, ArrayLike
 import numpy as np
 import scipy.linalg
 
@@ -101,8 +101,7 @@ def _matrix(value: ArrayLike, name: str, rows: Optional[int] = None,
     if (type(value) is np.ndarray and value.dtype == np.float64 and value.ndim == 2
             and value.shape[0] == rows and value.shape[1] == cols and value.size):
         # The per-step case (a float64 matrix of the expected shape): only finiteness is left.
-        flat = value.ravel()
-        if math.isfinite(flat.dot(flat)) or np.isfinite(value).all():
+        if _all_finite(value):
             return value
         raise NonFiniteError(f'{name} must be finite, got {value.tolist()}')
     try:

@@ -46,12 +46,27 @@ def as_array(value: ArrayLike, name: str, shape: Tuple[int, ...]) -> np.ndarray:
         ) from error
     if array.shape != shape:
         raise ShapeError(f'{name} must have shape {shape}, got shape {array.shape}')
-    # A sum of squares is finite exactly when every entry is finite, unless squares overflow:
-    # one dot product (cheaper than isfinite().all() on small arrays), the exact test after.
-    flat = array.ravel()
-    if not math.isfinite(flat.dot(flat)) and not np.isfinite(array).all():
+    if not _all_finite(array):
         raise NonFiniteError(f'{name} must be finite, got {array.tolist()}')
     return array
+
+
+def _all_finite(array: np.ndarray) -> bool:
+    """
+    Return whether every entry of a float64 array is finite.
+
+    For small arrays (the per-step vectors and 4x4 matrices) a Python sum of the entries is
+    cheaper than ``isfinite().all()``: it is finite when every entry is, and NaN or infinite
+    when one is; only a sum that overflows (entries near 1e308) is not conclusive, and then
+    the exact test decides. Python float arithmetic overflows without a warning.
+    """
+    if array.size <= _SMALL and math.isfinite(sum(array.ravel().tolist())):
+        return True
+    return bool(np.isfinite(array).all())
+
+
+#: Arrays up to this many entries take the summed test of :func:`_all_finite`.
+_SMALL = 64
 
 
 def positive_scalar(value: float, name: str) -> float:
