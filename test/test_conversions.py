@@ -143,3 +143,20 @@ def test_state_writer_reuses_one_message_and_matches_state_message():
     assert second is first
     assert conversions.state_from_joint_state(second) == (5, pytest.approx([5.0, 6.0, 7.0, 8.0]))
     assert list(second.position) == []
+
+
+@given(st.integers(0, 10 ** 12), st.lists(st.floats(-1e3, 1e3), min_size=2, max_size=2),
+       st.lists(st.floats(-1e3, 1e3), min_size=3, max_size=3))
+@settings(max_examples=50, deadline=None)
+def test_reusable_writers_equal_the_fresh_builders(stamp_ns, r, theta):
+    setpoints = conversions.SetpointWriter()
+    arrays = conversions.ArrayWriter()
+    clocks = conversions.ClockWriter()
+    assert setpoints(stamp_ns, r) == conversions.joint_state_message(stamp_ns, r, ())
+    assert arrays(theta) == conversions.array_message(theta)
+    assert clocks(stamp_ns) == conversions.clock_message(stamp_ns)
+    # one message each, refilled: what was filled last is what a publish serialises
+    assert setpoints(stamp_ns + 1, theta[:2]) is setpoints(stamp_ns + 2, r)
+    assert conversions.setpoint_from_joint_state(setpoints(7, theta[1:]))[0] == 7
+    assert arrays(r) is arrays(theta) and list(arrays(r).data) == r
+    assert clocks(3) is clocks(stamp_ns) and conversions.ns_from_stamp(clocks(3).clock) == 3

@@ -212,6 +212,7 @@ def test_plant_alone_lockstep_bad_commands_and_watchdog(graph):
     core = Plant(PlantConfig())
     first = probe.received['joint_states'][0]
     assert conversions.state_from_joint_state(first)[1].tolist() == core.measure().tolist()
+    assert graph.spin_until(lambda: len(probe.received['clock']) == 1)
     assert conversions.ns_from_stamp(probe.received['clock'][0].clock) == 0
     assert graph.spin_until(lambda: len(probe.received['ground_truth_params']) == 1)
     assert list(probe.received['ground_truth_params'][0].data) == core.true_params().tolist()

@@ -4,9 +4,16 @@ The controller node: Kalman filter, adapter, Riccati updates and control law of 
 It pairs the measurement ``alqg/joint_states`` and the set-point ``alqg/reference`` of the same
 stamp ``t_k`` and calls :meth:`AdaptiveLqgController.step` once per step (``reset(y_0)`` first
 at ``k = 0``, as :func:`alqg_ros.core.simulation.run_offline` does), then publishes, in one
-callback: ``alqg/state_estimate`` (x_hat_k, stamp t_k), ``alqg/command`` ``[u_r, u_l]`` in V,
-``alqg/param_estimates`` ``[k_f, k_bw_r, k_bw_l]`` and ``alqg/params`` (a DiagnosticArray whose
-key/values are the estimates, written with ``repr`` so they are exact, and counters).
+callback: first ``alqg/command`` ``[u_r, u_l]`` in V (the plant waits for it), then
+``alqg/state_estimate`` (x_hat_k, stamp t_k) and ``alqg/param_estimates``
+``[k_f, k_bw_r, k_bw_l]`` (both only while someone subscribes:
+:func:`alqg_ros.ros.node_common.publish_if_subscribed`), and every ``params_period`` steps (or
+when the level changes) ``alqg/params`` (a DiagnosticArray whose key/values are the estimates,
+written with ``repr`` so they are exact, and counters).
+
+The node reads no clock: every output carries the stamp of its measurement, so
+``use_sim_time`` keeps ROS's default (false) and the node does not pay a ``/clock`` delivery per
+step; set it to true if other code in the process needs ``get_clock()`` to follow the plant.
 
 The diagnostic level is WARN while an estimate sits on a bound, at a step where a Riccati
 fallback was needed, or for one simulated second after an input was rejected; ERROR when a
@@ -30,7 +37,7 @@ from alqg_ros.core.errors import AlqgError, ParameterError
 from alqg_ros.core.model import PARAM_NAMES
 from alqg_ros.core.timebase import step_count, step_from_stamp_ns
 from alqg_ros.ros import conversions
-from alqg_ros.ros.node_common import run_node, ThrottledLog, use_sim_time_by_default
+from alqg_ros.ros.node_common import publish_if_subscribed, run_node, ThrottledLog
 from alqg_ros.ros.parameters import (adapter_config, controller_config,
                                      CONTROLLER_PARAMETERS, declare_node_parameters)
 from alqg_ros.ros.qos import data_qos, qos, topic
@@ -63,7 +70,6 @@ class ControllerNode(Node):
     def __init__(self, node_name: str = 'controller', **kwargs: Any) -> None:
         """Declare the parameters, build the core controller, create the endpoints."""
         super().__init__(node_name, **kwargs)
-        use_sim_time_by_default(self)
         self._values = declare_node_parameters(self, CONTROLLER_PARAMETERS,
                                                self._on_parameters)
         try:
@@ -105,6 +111,8 @@ class ControllerNode(Node):
                                      qos('ground_truth_params'))
 
         self._write_estimate = conversions.StateWriter()
+        self._write_command = conversions.ArrayWriter()
+        self._write_theta = conversions.ArrayWriter()
         self._measurements: Dict[int, np.ndarray] = {}
         self._references: Dict[int, np.ndarray] = {}
         self._last_stamp: Optional[int] = None
@@ -260,9 +268,10 @@ class ControllerNode(Node):
         self.counters['riccati_failures'] += int(step.riccati_failed)
         on_bound = bool(np.any(step.at_lower) or np.any(step.at_upper))
         self.counters['bound_hits'] += int(on_bound)
-        self._pub_estimate.publish(self._write_estimate(stamp, step.x_hat))
-        self._pub_command.publish(conversions.array_message(step.u))
-        self._pub_theta.publish(conversions.array_message(step.theta))
+        # the command first: the plant waits for it; the rest goes out while the plant steps
+        self._pub_command.publish(self._write_command(step.u))
+        publish_if_subscribed(self._pub_estimate, lambda: self._write_estimate(stamp, step.x_hat))
+        publish_if_subscribed(self._pub_theta, lambda: self._write_theta(step.theta))
         level, diagnostics = self._diagnostics(stamp, step, on_bound)
         if (step.k % self._values['params_period'] == 0 or level != self._last_level
                 or step.riccati_failed or step.riccati_fallback):

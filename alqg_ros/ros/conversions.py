@@ -225,6 +225,102 @@ class StateWriter:
         return msg
 
 
+class SetpointWriter:
+    """
+    Fill and return one reusable set-point JointState per call (velocity only, no effort).
+
+    Parameters
+    ----------
+    frame_id : str
+        Header frame.
+
+    """
+
+    def __init__(self, frame_id: str = '') -> None:
+        """Create the message with the wheel joint names."""
+        self._msg = JointState()
+        self._msg.name = list(JOINT_NAMES)
+        self._msg.header.frame_id = frame_id
+
+    def __call__(self, stamp_ns: int, r: Sequence[float]) -> JointState:
+        """
+        Return the message holding set-points ``r`` at ``stamp_ns``.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            Stamp in nanoseconds (>= 0).
+        r : sequence of float, shape (2,)
+            ``[omega_r_ref, omega_l_ref]`` in rad/s.
+
+        Returns
+        -------
+        sensor_msgs.msg.JointState
+            The (reused) message, equal to ``joint_state_message(stamp_ns, r, ())``.
+
+        """
+        msg = self._msg
+        sec, nanosec = divmod(int(stamp_ns), NANOSECONDS_PER_SECOND)
+        msg.header.stamp.sec = sec
+        msg.header.stamp.nanosec = nanosec
+        msg.velocity = [float(r[0]), float(r[1])]
+        return msg
+
+
+class ArrayWriter:
+    """Fill and return one reusable ``std_msgs/Float64MultiArray`` per call."""
+
+    def __init__(self) -> None:
+        """Create the message (no layout)."""
+        self._msg = Float64MultiArray()
+
+    def __call__(self, values: Iterable[float]) -> Float64MultiArray:
+        """
+        Return the message holding ``values``, equal to ``array_message(values)``.
+
+        Parameters
+        ----------
+        values : iterable of float
+            The values.
+
+        Returns
+        -------
+        std_msgs.msg.Float64MultiArray
+            The (reused) message.
+
+        """
+        self._msg.data = [float(v) for v in values]
+        return self._msg
+
+
+class ClockWriter:
+    """Fill and return one reusable ``rosgraph_msgs/Clock`` per call."""
+
+    def __init__(self) -> None:
+        """Create the message."""
+        self._msg = Clock()
+
+    def __call__(self, stamp_ns: int) -> Clock:
+        """
+        Return the message holding ``stamp_ns``, equal to ``clock_message(stamp_ns)``.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            Simulated time in nanoseconds (>= 0).
+
+        Returns
+        -------
+        rosgraph_msgs.msg.Clock
+            The (reused) message.
+
+        """
+        sec, nanosec = divmod(int(stamp_ns), NANOSECONDS_PER_SECOND)
+        self._msg.clock.sec = sec
+        self._msg.clock.nanosec = nanosec
+        return self._msg
+
+
 def _check_names(msg: JointState, name: str) -> None:
     """Check that the joint names, when given, are the two wheels in order."""
     if len(msg.name) and tuple(msg.name) != JOINT_NAMES:

@@ -54,20 +54,35 @@ class ThrottledLog:
             self._suppressed[key] = self._suppressed.get(key, 0) + 1
 
 
-def use_sim_time_by_default(node: Any) -> None:
+def publish_if_subscribed(publisher: Any, build: Callable[[], Any]) -> bool:
     """
-    Turn ``use_sim_time`` on unless the command line or a params file set it.
+    Publish ``build()`` only while ``publisher`` has a matched subscription.
+
+    For the evaluation outputs of a lockstep step (ground truth, body twist, state and
+    parameter estimates): nothing in the control loop reads them, and a publication nobody
+    receives still costs serialisation and middleware work on the loop's critical path. Anyone
+    who subscribes (a probe, ``ros2 topic echo``, the recorder, the entry script's monitor) is
+    matched and receives every message from then on, as with a publisher that always publishes
+    (a volatile publisher drops what it sends before the match either way). The message is
+    built only when it is sent.
 
     Parameters
     ----------
-    node : rclpy.node.Node
-        A node that follows the plant's ``/clock``.
+    publisher : rclpy.publisher.Publisher
+        The publisher.
+    build : callable
+        Returns the message; not called when nobody subscribes.
+
+    Returns
+    -------
+    bool
+        True when the message was published.
 
     """
-    from rclpy.parameter import Parameter
-    overrides = getattr(node, '_parameter_overrides', {}) or {}
-    if 'use_sim_time' not in overrides:
-        node.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
+    if publisher.get_subscription_count() == 0:
+        return False
+    publisher.publish(build())
+    return True
 
 
 def flush_publishers(node: Any, timeout: float = 5.0) -> bool:

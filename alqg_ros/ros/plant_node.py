@@ -1,11 +1,13 @@
 """
 The plant node: the true robot (eqs. 1.2-1.11), owner of simulated time.
 
-Per step ``k`` it publishes, in this order: ``/clock`` (``t_k``), the measurement
-``alqg/joint_states`` (velocity = wheel rates, effort = torques, position = integrated wheel
-angles; right after the clock so that the controller starts at once), the ground truth
-(``alqg/ground_truth/joint_states`` then ``alqg/ground_truth/params``) and the body twist, all
-stamped ``t_k = k dt_ns``. It then applies the command
+Per step ``k`` it publishes, in this order: the measurement ``alqg/joint_states`` (velocity =
+wheel rates, effort = torques, position = integrated wheel angles; first, so that the controller
+starts at once), ``/clock`` (``t_k``), the ground truth (``alqg/ground_truth/joint_states`` then
+``alqg/ground_truth/params``) and the body twist, all stamped ``t_k = k dt_ns``. The ground
+truth and the twist are evaluation outputs that nothing in the loop reads: they are built and
+published only while someone subscribes
+(:func:`alqg_ros.ros.node_common.publish_if_subscribed`). It then applies the command
 ``alqg/command`` ``[u_r, u_l]`` over ``[t_k, t_k+1]`` (``Plant.step``), exactly as
 :func:`alqg_ros.core.simulation.run_offline` does (``measure -> publish -> on command: step``).
 
@@ -37,7 +39,7 @@ from alqg_ros.core.model import body_twist
 from alqg_ros.core.plant import Plant
 from alqg_ros.core.timebase import period_ns, step_count, step_stamp_ns
 from alqg_ros.ros import conversions
-from alqg_ros.ros.node_common import run_node, ThrottledLog
+from alqg_ros.ros.node_common import publish_if_subscribed, run_node, ThrottledLog
 from alqg_ros.ros.parameters import declare_node_parameters, plant_config, PLANT_PARAMETERS
 from alqg_ros.ros.qos import qos, topic
 import numpy as np
@@ -99,6 +101,8 @@ class PlantNode(Node):
 
         self._write_truth = conversions.StateWriter()
         self._write_joints = conversions.StateWriter()
+        self._write_clock = conversions.ClockWriter()
+        self._write_truth_params = conversions.ArrayWriter()
         self._angles = np.zeros(2)
         self._started = False
         self._done = False
@@ -182,25 +186,30 @@ class PlantNode(Node):
                                                  clock=self._steady)
 
     def _publish_step(self) -> None:
-        """Publish step ``k``: clock, measurement, ground truth, body twist (in that order)."""
+        """Publish step ``k``: measurement, clock, ground truth, body twist (in that order)."""
         plant = self._plant
         k = plant.k
         stamp = step_stamp_ns(k, self._dt)
         y = plant.measure()
-        x_true = plant.true_state
-        theta_true = plant.true_params()
-        self._pub_clock.publish(conversions.clock_message(stamp))
-        # the measurement right after the clock: the controller starts while the rest goes out
+        # the measurement first: the controller starts while the rest goes out
         self._pub_joints.publish(self._write_joints(stamp, y, self._angles))
-        self._pub_truth.publish(self._write_truth(stamp, x_true, self._angles))
-        self._pub_truth_params.publish(conversions.array_message(theta_true))
-        linear, angular = body_twist(x_true[:2], plant.config.constants)
-        self._pub_twist.publish(conversions.twist_message(stamp, linear, angular))
+        self._pub_clock.publish(self._write_clock(stamp))
+        x_true = plant.true_state
+        publish_if_subscribed(self._pub_truth,
+                              lambda: self._write_truth(stamp, x_true, self._angles))
+        publish_if_subscribed(self._pub_truth_params,
+                              lambda: self._write_truth_params(plant.true_params()))
+        publish_if_subscribed(self._pub_twist, lambda: self._twist(stamp, x_true))
         self._published_at = time.monotonic()
         self._fresh_command = False
         self._waiting = True
         if k % self._values['diagnostics_period'] == 0:
             self.publish_status()
+
+    def _twist(self, stamp: int, x_true: np.ndarray) -> conversions.TwistStamped:
+        """Return the body twist message of the true wheel rates."""
+        linear, angular = body_twist(x_true[:2], self._plant.config.constants)
+        return conversions.twist_message(stamp, linear, angular)
 
     def _apply(self, u: np.ndarray) -> None:
         """Integrate over one period with ``u`` held; finish or publish the next step."""

@@ -5,7 +5,10 @@ It follows the plant's ``/clock``: when it sees ``t_k`` it publishes the set-poi
 ``t_k+1`` (and for ``t_k`` too on its first tick, or after the clock jumped back to a new run),
 so the set-point of every step is already at the controller when the measurement arrives and
 the reference is never on the lockstep critical path. Set-points are computed from the integer
-step index recovered from the stamp, with :meth:`SquareWave.value`, exactly as offline.
+step index recovered from the stamp, with :meth:`SquareWave.value`, exactly as offline. The node
+reads ``/clock`` itself, so ``use_sim_time`` keeps ROS's default (false): a time source would
+add a second ``/clock`` delivery per step for a clock nothing here reads (the cmd_vel timeout
+is wall-clock time).
 
 ``source = square_wave``: the paper's 4 Hz square wave (levels and frequency as parameters).
 ``source = cmd_vel``: the newest ``geometry_msgs/TwistStamped`` on ``alqg/cmd_vel`` (as
@@ -22,7 +25,7 @@ from alqg_ros.core.errors import AlqgError, ParameterError
 from alqg_ros.core.model import wheel_rates_from_twist
 from alqg_ros.core.timebase import step_from_stamp_ns, step_stamp_ns
 from alqg_ros.ros import conversions
-from alqg_ros.ros.node_common import run_node, ThrottledLog, use_sim_time_by_default
+from alqg_ros.ros.node_common import run_node, ThrottledLog
 from alqg_ros.ros.parameters import (declare_node_parameters, REFERENCE_PARAMETERS,
                                      robot_constants, square_wave)
 from alqg_ros.ros.qos import qos, topic
@@ -51,7 +54,6 @@ class ReferenceNode(Node):
     def __init__(self, node_name: str = 'reference', **kwargs: Any) -> None:
         """Declare the parameters, build the square wave, create the endpoints."""
         super().__init__(node_name, **kwargs)
-        use_sim_time_by_default(self)
         self._values = declare_node_parameters(self, REFERENCE_PARAMETERS, self._on_parameters)
         try:
             self._wave = square_wave(self._values)
@@ -67,6 +69,7 @@ class ReferenceNode(Node):
         self.create_subscription(conversions.Clock, topic('clock'), self._on_clock, qos('clock'))
         self.create_subscription(conversions.TwistStamped, topic('cmd_vel'), self._on_cmd_vel,
                                  qos('cmd_vel'))
+        self._write = conversions.SetpointWriter()
         self._last_k: Optional[int] = None
         self._twist_rates: Optional[np.ndarray] = None
         self._twist_time = 0.0
@@ -102,7 +105,7 @@ class ReferenceNode(Node):
     def _publish(self, k: int) -> None:
         """Publish the set-point of step ``k``."""
         r = self.setpoint(k)
-        self._pub.publish(conversions.joint_state_message(step_stamp_ns(k, self._dt), r, ()))
+        self._pub.publish(self._write(step_stamp_ns(k, self._dt), r))
         self.counters['published'] += 1
 
     def _on_clock(self, msg: conversions.Clock) -> None:
