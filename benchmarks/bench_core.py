@@ -123,8 +123,13 @@ def main(argv=None):
         if args.baseline != 'none':
             base = pathlib.Path(tmp) / 'baseline'
             base.mkdir()
-            archive = subprocess.run(['git', 'archive', args.baseline, 'alqg_ros'], cwd=ROOT,
-                                     check=True, capture_output=True).stdout
+            try:
+                archive = subprocess.run(['git', 'archive', args.baseline, 'alqg_ros'],
+                                         cwd=ROOT, check=True, capture_output=True).stdout
+            except (OSError, subprocess.CalledProcessError) as error:
+                print(f'cannot extract the baseline {args.baseline!r} ({error}); '
+                      'pass --baseline REV or --baseline none', file=sys.stderr)
+                return 2
             subprocess.run(['tar', '-x', '-C', str(base)], input=archive, check=True)
             variants[f'baseline {args.baseline}'] = base
         results = {name: [] for name in variants}
@@ -136,7 +141,7 @@ def main(argv=None):
     print(f'{args.steps} steps per run, {args.repeats} runs per variant, alternating; '
           'us per step: median of the runs [range]')
     keys = [key for key in results['checkout'][0] if key not in ('module', 'file')]
-    header = f'{"case":38s} {"variant":18s} {"p50":>22s} {"p90":>22s}'
+    header = f'{"case":44s} {"variant":18s} {"p50":>22s} {"p90":>22s}'
     print(header)
     for key in keys:
         medians = {}
@@ -144,10 +149,10 @@ def main(argv=None):
             p50 = [run[key][0] for run in runs]
             p90 = [run[key][1] for run in runs]
             medians[name] = _percentile(p50, 0.5)
-            print(f'{key:38s} {name:18s} {_spread(p50):>22s} {_spread(p90):>22s}')
+            print(f'{key:44s} {name:18s} {_spread(p50):>22s} {_spread(p90):>22s}')
         if len(medians) == 2:
             base = [value for name, value in medians.items() if name != 'checkout'][0]
-            print(f'{"":38s} {"ratio baseline/new":18s} {base / medians["checkout"]:7.2f}x')
+            print(f'{"":44s} {"ratio baseline/new":18s} {base / medians["checkout"]:7.2f}x')
     return 0
 
 
