@@ -142,6 +142,48 @@ def make_executor(context: Any, kind: str = 'events') -> Any:
     return SingleThreadedExecutor(context=context)
 
 
+def spin_until_stopped(executor: Any, node: Any, context: Any, stop: Callable[[], bool],
+                       poll_period: float = 0.05) -> None:
+    """
+    Spin ``executor`` inside rclpy (no Python loop per event) until ``stop()`` or shutdown.
+
+    A Python loop around ``spin_once`` pays the call, the GIL hand-over and the checks for
+    every message; ``spin_until_future_complete`` dispatches all of them in the executor.
+    ``stop()`` is polled by a steady-clock timer on ``node`` every ``poll_period`` s, which also
+    gives Python signal handlers a moment to run.
+
+    Parameters
+    ----------
+    executor : rclpy executor
+        The executor ``node`` was added to.
+    node : rclpy.node.Node
+        Owner of the polling timer.
+    context : rclpy.context.Context
+        The context (spinning ends when it shuts down).
+    stop : callable
+        Returns True when spinning should end.
+    poll_period : float
+        Seconds between two polls of ``stop``.
+
+    """
+    from rclpy.clock import Clock, ClockType
+    from rclpy.task import Future
+
+    finished = Future()
+
+    def _poll() -> None:
+        if not finished.done() and stop():
+            finished.set_result(True)
+
+    timer = node.create_timer(poll_period, _poll, clock=Clock(clock_type=ClockType.STEADY_TIME))
+    try:
+        while not finished.done() and context.ok():
+            executor.spin_until_future_complete(finished, timeout_sec=1.0)
+    finally:
+        timer.cancel()
+        node.destroy_timer(timer)
+
+
 def run_node(factory: Callable[..., Any], argv: Optional[Sequence[str]] = None,
              node_name: str = 'node', done: Optional[Callable[[Any], bool]] = None) -> int:
     """
@@ -197,10 +239,8 @@ def run_node(factory: Callable[..., Any], argv: Optional[Sequence[str]] = None,
             return 2
         executor = make_executor(context)
         executor.add_node(node)
-        while not stopping['flag'] and context.ok():
-            executor.spin_once(timeout_sec=0.1)
-            if done is not None and done(node):
-                break
+        spin_until_stopped(executor, node, context, lambda: stopping['flag'] or (
+            done is not None and done(node)))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as error:  # a node must say why it died, then exit non-zero
