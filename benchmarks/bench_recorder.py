@@ -4,17 +4,30 @@ Lockstep throughput of the ROS graph with and without the recorder, measured in 
 Usage (from the checkout, venv active or via ``.venv/bin/python``)::
 
     OPENBLAS_NUM_THREADS=1 AMENT_PREFIX_PATH=$PWD/.venv PYTHONPATH=$PWD \\
-        .venv/bin/python benchmarks/bench_recorder.py --scenario known --duration 2 --repeats 2
+        .venv/bin/python benchmarks/bench_recorder.py --scenario known --duration 2 --repeats 3
 
-Each repetition runs the scenario three ways, interleaved so that machine noise hits all of
-them alike: no recorder, the recorder as a separate process (``python -m
-alqg_ros.ros.recorder_node``, SingleThreadedExecutor with message info, as ``alqg run
---record`` would start it), and the recorder in the graph's process and executor
-(EventsExecutor, ``message_info:=false``). It prints steps per second of each and the cost of
-recording relative to no recorder (target: at most 20 %), and checks that every message the
-nodes published is in the bag.
+Each repetition runs the scenario in every mode of ``--modes``, interleaved so that machine
+noise hits all of them alike, and prints steps per second; the summary gives the median (and
+range) of each mode and the cost of recording against the same graph without a recorder
+(target: at most 20 %). Every bag is checked against what was published.
 
-The graph is built here from the node classes (plant, controller, reference) with
+Modes (default ``none,inprocess-offload,mp-none,mp-record``):
+
+- ``none``: plant, controller and reference in this process on one EventsExecutor (the
+  in-process graph of ``alqg run --in-process``), no recorder;
+- ``inprocess-offload``: the same with a :class:`RecorderNode` in that executor, as ``alqg run
+  --in-process --record`` builds it (writer helper process, batch takes); ``inprocess``: the
+  same writing inline;
+- ``mp-none``: the multi-process graph as ``alqg run`` starts it (each node its own process,
+  the commands of :func:`alqg_ros.cli.run.node_command`), no recorder; ``mp-record``: the same
+  plus the ``recorder`` process started as ``alqg run --record`` starts it. Steps per second
+  come from the plant's own log (first step to last command), so the benchmark adds no reader
+  to the graph; ``alqg run``'s monitor is left out of both;
+- ``process``, ``process-offload``, ``process-single``: the in-process graph with the recorder
+  as a separate process (inline writer / writer helper / SingleThreadedExecutor with
+  ``poll_period:=0``); ``tap``, ``tap-sync``: :meth:`RecorderNode.attach_publishers`.
+
+The in-process graph is built here from the node classes (plant, controller, reference) with
 :func:`alqg_ros.ros.parameters.scenario_parameters`; the recorder is made ready before the
 plant is spun, so step 0 is recorded too. ``run_graph`` is also used by
 ``test/test_recorder_graph.py``.
@@ -23,6 +36,7 @@ plant is spun, so step 0 is recorded too. ``run_graph`` is also used by
 import argparse
 import dataclasses
 import os
+import re
 import signal
 import statistics
 import subprocess
@@ -167,7 +181,8 @@ def run_graph(scenario, record: Optional[str] = None, out_dir: Optional[str] = N
             _spin_until(executor, lambda: recorder.is_recording(topics), 30.0,
                         'the recorder to subscribe')
         elif record in ('process', 'process-single', 'process-offload'):
-            extra = (('executor:=single', 'message_info:=true') if record == 'process-single'
+            extra = (('executor:=single', 'message_info:=true', 'poll_period:=0')
+                     if record == 'process-single'
                      else ('executor:=events', 'message_info:=false'))
             extra += (f'offload_writer:={str(record == "process-offload").lower()}',)
             proc = start_recorder_process(domain, out_dir, bag_name, *extra)
@@ -228,6 +243,130 @@ def run_graph(scenario, record: Optional[str] = None, out_dir: Optional[str] = N
         release_domain_id(domain)
 
 
+_PLANT_LOG = re.compile(r'\[INFO\] \[(\d+\.\d+)\] \[plant\]: (starting lockstep run|run complete)')
+#: Topics the controller and the reference publish (the recorder must see them before the
+#: plant starts, as ``alqg run`` waits for them).
+UPSTREAM_TOPICS = ('/alqg/command', '/alqg/state_estimate', '/alqg/param_estimates',
+                   '/alqg/params', '/alqg/reference')
+
+
+def run_multiprocess(scenario, record: bool, out_dir: str, bag_name: str = 'run',
+                     timeout: float = 300.0) -> Dict[str, object]:
+    """
+    Run ``scenario`` through the multi-process lockstep graph, as ``alqg run`` starts it.
+
+    Reference, controller and (with ``record``) the recorder are started with the commands of
+    :func:`alqg_ros.cli.run.node_command` and the environment of
+    :func:`alqg_ros.cli.run.child_environment`; once the recorder subscribes to the upstream
+    topics the plant is started, waiting for the recorder on its own topics
+    (``expected_subscribers``). This process only queries the graph (no subscription), so the
+    graph carries exactly the recorder's extra readers.
+
+    Parameters
+    ----------
+    scenario : alqg_ros.core.scenario.Scenario
+        What to run.
+    record : bool
+        Start the recorder process.
+    out_dir : str
+        Where the params file, the node logs and the bag go.
+    bag_name : str
+        Bag name.
+    timeout : float
+        Wall-clock limit, s.
+
+    Returns
+    -------
+    dict
+        ``steps``, ``seconds`` (plant: first step to run complete, from its log),
+        ``steps_per_s``, ``bag`` (directory or None), ``recorder_rc``.
+
+    """
+    from alqg_ros.cli.run import child_environment, effective_parameters, node_command
+    from alqg_ros.ros.parameters import write_params_file
+    domain = reserve_domain_id()
+    generated, _ = effective_parameters(scenario, 'lockstep', None)
+    generated['plant']['expected_subscribers'] = 1 + int(record)
+    generated['plant']['expected_truth_subscribers'] = int(record)
+    generated['plant']['exit_when_done'] = True
+    run_dir = tempfile.mkdtemp(prefix=f'{bag_name}_', dir=out_dir)
+    params = write_params_file(generated, os.path.join(run_dir, 'params.yaml'))
+    env = child_environment(domain)
+    children: Dict[str, subprocess.Popen] = {}
+    logs: Dict[str, str] = {}
+
+    def start(name: str, files, extra=()) -> None:
+        logs[name] = os.path.join(run_dir, f'{name}.log')
+        with open(logs[name], 'w') as log:
+            children[name] = subprocess.Popen(
+                node_command(name, files, extra), env=env, stdout=log,
+                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True)
+
+    def log_tail(name: str) -> str:
+        with open(logs[name]) as log:
+            return log.read()[-2000:]
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain,
+               signal_handler_options=rclpy.SignalHandlerOptions.NO)
+    probe = rclpy.create_node('bench_probe', context=context)
+    result: Dict[str, object] = {'bag': None, 'recorder_rc': None}
+    try:
+        start('reference', [params])
+        start('controller', [params])
+        if record:
+            start('recorder', [], ['-p', f'output_dir:={out_dir}', '-p', f'bag_name:={bag_name}'])
+        deadline = time.monotonic() + timeout
+
+        def ready() -> bool:
+            for name, child in children.items():
+                if child.poll() is not None:
+                    raise RuntimeError(f'{name} exited early:\n{log_tail(name)}')
+            return all(probe.count_publishers(t) >= 1 and (not record or any(
+                i.node_name == 'recorder' for i in probe.get_subscriptions_info_by_topic(t)))
+                for t in UPSTREAM_TOPICS)
+        while not ready():
+            if time.monotonic() > deadline:
+                raise TimeoutError('controller, reference or recorder did not come up')
+            time.sleep(0.02)  # polling the graph from outside: nothing to spin here
+        start('plant', [params])
+        try:
+            code = children['plant'].wait(timeout=max(1.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            raise TimeoutError(f'plant did not finish:\n{log_tail("plant")}')
+        if code != 0:
+            raise RuntimeError(f'plant exited with {code}:\n{log_tail("plant")}')
+        stamps = {}
+        with open(logs['plant']) as log:
+            for match in _PLANT_LOG.finditer(log.read()):
+                stamps.setdefault(match.group(2), float(match.group(1)))
+        if len(stamps) != 2:
+            raise RuntimeError(f'plant log without start/complete lines:\n{log_tail("plant")}')
+        seconds = stamps['run complete'] - stamps['starting lockstep run']
+        steps = int(scenario.n_steps)
+        result.update(steps=steps, seconds=seconds, steps_per_s=steps / seconds)
+        # as alqg run: the others first, the recorder last
+        for name in ('controller', 'reference', 'recorder'):
+            child = children.get(name)
+            if child is not None and child.poll() is None:
+                child.send_signal(signal.SIGINT)
+                child.wait(timeout=60)
+        if record:
+            result['recorder_rc'] = children['recorder'].returncode
+            result['recorder_log'] = log_tail('recorder')
+            result['bag'] = os.path.join(out_dir, bag_name)
+        return result
+    finally:
+        for child in children.values():
+            if child.poll() is None:
+                child.kill()
+                child.wait()
+        probe.destroy_node()
+        if context.ok():
+            rclpy.shutdown(context=context)
+        release_domain_id(domain)
+
+
 def bag_counts(bag_dir: str) -> Dict[str, int]:
     """
     Return topic -> message count from a bag's metadata.yaml.
@@ -249,6 +388,47 @@ def bag_counts(bag_dir: str) -> Dict[str, int]:
             for t in info['topics_with_message_count']}
 
 
+#: Topics that carry exactly one message per lockstep step whatever else the graph publishes.
+PER_STEP_TOPICS = ('/alqg/joint_states', '/alqg/command', '/alqg/state_estimate')
+#: What each mode is, for the summary.
+LABELS = {
+    'none': 'in-process graph, no recorder',
+    'inprocess': 'in-process graph + recorder in its executor, inline writer',
+    'inprocess-offload': 'in-process graph + recorder in its executor (alqg run --in-process '
+                         '--record)',
+    'process': 'in-process graph + recorder process, inline writer',
+    'process-offload': 'in-process graph + recorder process, writer helper',
+    'process-single': 'in-process graph + recorder process, one callback per message',
+    'tap': 'in-process graph + publishers tapped (background thread)',
+    'tap-sync': 'in-process graph + publishers tapped (inline)',
+    'mp-none': 'multi-process graph (alqg run), no recorder',
+    'mp-record': 'multi-process graph + recorder process (alqg run --record)',
+}
+
+
+def missing_messages(result: Dict[str, object], steps: int) -> Dict[str, int]:
+    """
+    Return topic -> messages missing from the run's bag (empty when complete).
+
+    Parameters
+    ----------
+    result : dict
+        A :func:`run_graph` or :func:`run_multiprocess` result with a bag.
+    steps : int
+        Steps of the run.
+
+    Returns
+    -------
+    dict
+        Missing counts: against every ``publish()`` when the run counted them, else against
+        one message per step on :data:`PER_STEP_TOPICS`.
+
+    """
+    counts = bag_counts(result['bag'])
+    expected = result.get('published') or dict.fromkeys(PER_STEP_TOPICS, steps)
+    return {t: n - counts.get(t, 0) for t, n in expected.items() if counts.get(t, 0) != n}
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     """
     Run the benchmark and print the figures.
@@ -267,39 +447,46 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--scenario', default='known')
     parser.add_argument('--duration', type=float, default=2.0, help='seconds of sim time')
-    parser.add_argument('--repeats', type=int, default=2)
-    parser.add_argument('--modes', default='none,process,inprocess,inprocess-offload')
+    parser.add_argument('--repeats', type=int, default=3)
+    parser.add_argument('--modes', default='none,inprocess-offload,mp-none,mp-record',
+                        help=f'comma-separated, of {",".join(LABELS)}')
     args = parser.parse_args(argv)
     from alqg_ros.experiments.scenario_file import load_scenario
     scenario = dataclasses.replace(load_scenario(args.scenario), duration=args.duration)
     modes = [m for m in args.modes.split(',') if m]
+    unknown = [m for m in modes if m not in LABELS]
+    if unknown:
+        parser.error(f'unknown modes {unknown}; choose from {list(LABELS)}')
     rates: Dict[str, List[float]] = {m: [] for m in modes}
     lost = False
     with tempfile.TemporaryDirectory(prefix='alqg_bench_') as tmp:
         for rep in range(args.repeats):
             for mode in modes:
-                result = run_graph(scenario, None if mode == 'none' else mode, tmp,
-                                   bag_name=f'{mode}_{rep}')
+                name = f'{mode}_{rep}'
+                if mode.startswith('mp-'):
+                    result = run_multiprocess(scenario, mode == 'mp-record', tmp, bag_name=name)
+                else:
+                    result = run_graph(scenario, None if mode == 'none' else mode, tmp,
+                                       bag_name=name)
                 rates[mode].append(result['steps_per_s'])
-                line = f'rep {rep} {mode:>9}: {result["steps_per_s"]:8.0f} steps/s'
+                line = f'rep {rep} {mode:>17}: {result["steps_per_s"]:7.0f} steps/s'
                 if result['bag']:
-                    counts = bag_counts(result['bag'])
-                    missing = {t: n - counts.get(t, 0) for t, n in result['published'].items()
-                               if counts.get(t, 0) != n}
+                    missing = missing_messages(result, scenario.n_steps)
                     lost = lost or bool(missing)
-                    line += (f'  bag {sum(counts.values())} msgs, '
+                    total = sum(bag_counts(result['bag']).values())
+                    line += (f'  bag {total} msgs, '
                              f'{"complete" if not missing else f"MISSING {missing}"}')
                 print(line, flush=True)
-    base = sorted(rates.get('none', []))
-    print(f'\n{scenario.name}, {scenario.n_steps} steps per run, {args.repeats} repeats '
-          '(median steps/s)')
+    print(f'\n{scenario.name}, {scenario.n_steps} lockstep steps per run, {args.repeats} '
+          'repeats, interleaved: median steps/s (min-max), cost = 1 - with / without')
     median = {m: statistics.median(v) for m, v in rates.items() if v}
     for mode, value in median.items():
+        base = 'mp-none' if mode.startswith('mp-') else 'none'
         cost = ''
-        if base and mode != 'none':
-            cost = f'  recording cost {100.0 * (1 - value / median["none"]):5.1f} %'
-        spread = f'(min {min(rates[mode]):.0f}, max {max(rates[mode]):.0f})'
-        print(f'  {mode:>14}: {value:8.0f} {spread}{cost}')
+        if mode != base and base in median:
+            cost = f'  cost {100.0 * (1 - value / median[base]):5.1f} %'
+        print(f'  {LABELS[mode]:<76} {value:6.0f} ({min(rates[mode]):.0f}-'
+              f'{max(rates[mode]):.0f}){cost}')
     return 1 if lost else 0
 
 
