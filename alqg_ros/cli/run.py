@@ -326,21 +326,40 @@ def effective_parameters(scenario: Any, mode: str, user_file: Optional[str]
     return generated, effective
 
 
-def _wait(executor: Any, condition: Any, deadline: float, children: Sequence[Child],
-          stop_flag: Dict[str, Any], what: str, ignore: Sequence[str] = ()) -> None:
+def _wait(executor: Any, node: Any, condition: Any, deadline: float,
+          children: Sequence[Child], stop_flag: Dict[str, Any], what: str,
+          ignore: Sequence[str] = ()) -> None:
     """Spin until ``condition()``, failing on a dead child, an interrupt or the deadline."""
-    while not condition():
+    from alqg_ros.ros.node_common import spin_until_stopped
+
+    failure: List[RunFailed] = []
+
+    def _stop() -> bool:
+        if condition():
+            return True
         if stop_flag.get('signal'):
-            raise RunFailed(f'interrupted by {stop_flag["signal"]}', 130)
+            failure.append(RunFailed(f'interrupted by {stop_flag["signal"]}', 130))
+            return True
         for child in children:
             code = child.poll()
             if code is not None and not (code == 0 and child.name in ignore):
                 tail = '\n'.join(child.lines[-5:])
-                raise RunFailed(f'node {child.name} exited with code {code} while {what}'
-                                + (f'; its last output:\n{tail}' if tail else ''))
+                failure.append(RunFailed(f'node {child.name} exited with code {code} while '
+                                         f'{what}' + (f'; its last output:\n{tail}' if tail
+                                                      else '')))
+                return True
         if time.monotonic() > deadline:
-            raise RunFailed(f'timeout while {what}')
-        executor.spin_once(timeout_sec=0.02)
+            failure.append(RunFailed(f'timeout while {what}'))
+            return True
+        return False
+
+    # the checks run every 20 ms on a timer, not after each of the graph's messages
+    if not _stop():
+        spin_until_stopped(executor, node, _stop, poll_period=0.02)
+    if failure:
+        raise failure[0]
+    if not condition():
+        raise RunFailed(f'the ROS context shut down while {what}')
 
 
 def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
@@ -384,7 +403,7 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
 
     from alqg_ros.core.timebase import step_count
     from alqg_ros.ros.graph_monitor import GraphMonitor
-    from alqg_ros.ros.node_common import make_executor
+    from alqg_ros.ros.node_common import make_executor, spin_until_stopped
     from alqg_ros.ros.parameters import write_params_file
     from alqg_ros.ros.qos import topic
 
@@ -438,9 +457,9 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
                 children.append(Child(name, node_command(name, files, extra), env, stream))
             needed = 1 + int(recording)
             upstream = [f'/{topic(key)}' for key in _UPSTREAM_TOPICS]
-            _wait(executor, lambda: all(monitor.count_subscribers(t) >= needed
-                                        and monitor.count_publishers(t) >= 1
-                                        for t in upstream),
+            _wait(executor, monitor,
+                  lambda: all(monitor.count_subscribers(t) >= needed
+                              and monitor.count_publishers(t) >= 1 for t in upstream),
                   deadline, children, stop_flag, 'waiting for the controller and reference')
             children.append(Child('plant', node_command('plant', params_files), env, stream))
         print(f'{scenario.name}: {args.mode} run of {n_steps} steps on ROS domain '
@@ -454,7 +473,7 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
         def progress() -> bool:
             done = len(monitor.series['y']) if realtime else monitor.progress()
             if done > 0 and started['t'] is None:
-                started['t'] = time.monotonic()
+                started['t'] = monitor.first_message_time
             if done - last_report['k'] >= report_every:
                 last_report['k'] = done
                 print(f'{scenario.name}: {done}/{n_steps} steps', file=stream, flush=True)
@@ -467,9 +486,11 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
                     _settled(monitor))
             return monitor.is_complete(n_steps)
 
-        _wait(executor, progress, deadline, children, stop_flag, 'running',
+        _wait(executor, monitor, progress, deadline, children, stop_flag, 'running',
               ignore=('plant',) if not args.in_process else ())
-        elapsed = time.monotonic() - (started['t'] or time.monotonic())
+        # from the monitor's receive times: the 20 ms polling of _wait does not enter
+        elapsed = ((monitor.last_message_time or time.monotonic())
+                   - (started['t'] or time.monotonic()))
         info['wall_time_s'] = elapsed
         info['steps_per_second'] = n_steps / elapsed if elapsed > 0 else float('nan')
         if plant is not None:
@@ -478,8 +499,8 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
         else:
             plant_child = next(c for c in children if c.name == 'plant')
             end = time.monotonic() + 30.0
-            while plant_child.poll() is None and time.monotonic() < end:
-                executor.spin_once(timeout_sec=0.02)
+            spin_until_stopped(executor, monitor, lambda: plant_child.poll() is not None
+                               or time.monotonic() > end, poll_period=0.02)
             if plant_child.poll() not in (0, None):
                 raise RunFailed(f'node plant exited with code {plant_child.poll()}')
         info['plant_status'] = _plant_status(monitor)

@@ -8,6 +8,7 @@ states), the i-th with the i-th. The record is complete when steps ``0 .. N-1`` 
 series have arrived.
 """
 
+import time
 from typing import Any, Dict, List, Optional
 
 from alqg_ros.core.errors import AlqgError, ShapeError
@@ -43,6 +44,9 @@ class GraphMonitor(Node):
         self._pending = {'estimate': [], 'u': [], 'theta_hat': [], 'truth': [],
                          'theta_true': []}
         self.rejected = 0
+        #: ``time.monotonic()`` when the first and the newest stamped state arrived.
+        self.first_message_time: Optional[float] = None
+        self.last_message_time: Optional[float] = None
         self.last_params: Optional[conversions.DiagnosticArray] = None
         self.diagnostics: List[conversions.DiagnosticArray] = []
         sub = self.create_subscription
@@ -80,6 +84,9 @@ class GraphMonitor(Node):
             return None
         k = self._k(msg)
         self.series[name][k] = x
+        self.last_message_time = time.monotonic()
+        if self.first_message_time is None:
+            self.first_message_time = self.last_message_time
         return k
 
     def _on_truth(self, msg: conversions.JointState) -> None:

@@ -142,7 +142,7 @@ def make_executor(context: Any, kind: str = 'events') -> Any:
     return SingleThreadedExecutor(context=context)
 
 
-def spin_until_stopped(executor: Any, node: Any, context: Any, stop: Callable[[], bool],
+def spin_until_stopped(executor: Any, node: Any, stop: Callable[[], bool],
                        poll_period: float = 0.05) -> None:
     """
     Spin ``executor`` inside rclpy (no Python loop per event) until ``stop()`` or shutdown.
@@ -157,9 +157,7 @@ def spin_until_stopped(executor: Any, node: Any, context: Any, stop: Callable[[]
     executor : rclpy executor
         The executor ``node`` was added to.
     node : rclpy.node.Node
-        Owner of the polling timer.
-    context : rclpy.context.Context
-        The context (spinning ends when it shuts down).
+        Owner of the polling timer; spinning also ends when its context shuts down.
     stop : callable
         Returns True when spinning should end.
     poll_period : float
@@ -170,6 +168,7 @@ def spin_until_stopped(executor: Any, node: Any, context: Any, stop: Callable[[]
     from rclpy.task import Future
 
     finished = Future()
+    context = node.context
 
     def _poll() -> None:
         if not finished.done() and stop():
@@ -239,7 +238,7 @@ def run_node(factory: Callable[..., Any], argv: Optional[Sequence[str]] = None,
             return 2
         executor = make_executor(context)
         executor.add_node(node)
-        spin_until_stopped(executor, node, context, lambda: stopping['flag'] or (
+        spin_until_stopped(executor, node, lambda: stopping['flag'] or (
             done is not None and done(node)))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
