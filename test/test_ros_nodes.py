@@ -203,6 +203,21 @@ def _plant_ready(probe):
     return probe.pub['command'].get_subscription_count() >= 1
 
 
+def test_plant_publishes_the_clock_every_clock_period_steps(graph):
+    probe = graph.add(Probe(context=graph.context))
+    plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
+        {'duration': 0.0, 'lockstep_timeout': 5.0, 'clock_period': 4})))
+    assert graph.spin_until(lambda: plant.started)
+    for k in range(9):
+        assert graph.spin_until(lambda: len(probe.received['joint_states']) == k + 1)
+        probe.pub['command'].publish(conversions.array_message([1.0, 1.0]))
+    assert graph.spin_until(lambda: len(probe.received['joint_states']) == 10)
+    assert graph.spin_until(lambda: len(probe.received['clock']) == 3)
+    assert [conversions.ns_from_stamp(m.clock) for m in probe.received['clock']] == [
+        step_stamp_ns(k, DT) for k in (0, 4, 8)]
+    assert plant.counters['commands_applied'] == 9
+
+
 def test_plant_alone_lockstep_bad_commands_and_watchdog(graph):
     probe = graph.add(Probe(context=graph.context))
     plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
@@ -271,7 +286,8 @@ def test_plant_alone_realtime_counts_every_tick(graph):
 
 def test_reference_alone_follows_the_clock_and_cmd_vel(graph):
     probe = graph.add(Probe(context=graph.context))
-    ref = graph.add(ReferenceNode(context=graph.context))
+    ref = graph.add(ReferenceNode(context=graph.context,
+                                  parameter_overrides=overrides({'lookahead': 3})))
     assert graph.spin_until(lambda: probe.pub['clock'].get_subscription_count() >= 1
                             and probe.subs['reference'].get_publisher_count() >= 1)
     wave = SquareWave()
@@ -281,18 +297,24 @@ def test_reference_alone_follows_the_clock_and_cmd_vel(graph):
         return [step_from_stamp_ns(conversions.ns_from_stamp(m.header.stamp), DT)
                 for m in received]
 
+    # the first tick sends r_0 .. r_3; a clock every 3 steps keeps 3 steps ahead, no gap
     probe.pub['clock'].publish(conversions.clock_message(0))
-    assert graph.spin_until(lambda: len(received) == 2)
+    assert graph.spin_until(lambda: len(received) == 4)
+    probe.pub['clock'].publish(conversions.clock_message(step_stamp_ns(3, DT)))
+    assert graph.spin_until(lambda: len(received) == 7)
+    assert ref.counters['clock_gaps'] == 0
+    # a clock that outruns the set-points is counted, and the late ones go out at once
     probe.pub['clock'].publish(conversions.clock_message(step_stamp_ns(124, DT)))
-    assert graph.spin_until(lambda: len(received) == 2 + 124)
-    assert steps() == list(range(126))
+    assert graph.spin_until(lambda: len(received) == 128)
+    assert ref.counters['clock_gaps'] == 1
+    assert steps() == list(range(128))
     for k, msg in enumerate(received):
         assert conversions.setpoint_from_joint_state(msg)[1].tolist() == \
             wave.value(k, DT).tolist()
-    # a clock that jumps back is a new run: r_k and r_k+1 again
+    # a clock that jumps back is a new run: r_k .. r_k+3 again
     probe.pub['clock'].publish(conversions.clock_message(0))
-    assert graph.spin_until(lambda: len(received) == 128)
-    assert steps()[-2:] == [0, 1]
+    assert graph.spin_until(lambda: len(received) == 132)
+    assert steps()[-4:] == [0, 1, 2, 3]
 
     # cmd_vel: body velocity -> wheel rates with the model's r and d
     ref.set_parameters([Parameter('source', value='cmd_vel')])
@@ -302,9 +324,11 @@ def test_reference_alone_follows_the_clock_and_cmd_vel(graph):
     assert graph.spin_until(lambda: ref.counters['rejected_cmd_vel'] == 1
                             and ref._twist_rates is not None)
     probe.pub['clock'].publish(conversions.clock_message(step_stamp_ns(1, DT)))
-    assert graph.spin_until(lambda: len(received) == 129)
+    assert graph.spin_until(lambda: len(received) == 133)
+    assert steps()[-1] == 4
     expected = wheel_rates_from_twist(0.2, 0.5)
     assert np.array_equal(conversions.setpoint_from_joint_state(received[-1])[1], expected)
+    assert ref.counters['clock_gaps'] == 1
 
 
 class _RefusingPlant(Plant):

@@ -233,6 +233,9 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     ParamSpec('expected_truth_subscribers', 'integer', 0,
               'ground-truth and /clock subscribers (monitor, recorder) to wait for before '
               'step 0', 0, 1000),
+    ParamSpec('clock_period', 'integer', 10,
+              'publish /clock every this many steps (10: a 100 Hz sim clock at dt = 1 ms; '
+              'the reference needs lookahead >= clock_period)', 1, 10 ** 6),
     ParamSpec('diagnostics_period', 'integer', 100,
               'publish the plant status on /diagnostics every this many steps', 1, 10 ** 9,
               dynamic=True),
@@ -316,6 +319,9 @@ REFERENCE_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     ParamSpec('low', 'double_array', [1.0, 1.0], 'low set-points [right, left] in rad/s',
               -1e6, 1e6, 2),
     ParamSpec('start_high', 'bool', True, 'whether the wave starts high at t = 0'),
+    ParamSpec('lookahead', 'integer', 10,
+              'on /clock t_k publish the set-points up to step k + lookahead (must be >= '
+              "the plant's clock_period)", 1, 10 ** 6),
     ParamSpec('cmd_vel_timeout', 'double', 0.5,
               'wall-clock s after which a silent cmd_vel falls back to zero set-points',
               0.0, 3600.0, low_open=True, dynamic=True),

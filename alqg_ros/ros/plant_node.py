@@ -3,7 +3,9 @@ The plant node: the true robot (eqs. 1.2-1.11), owner of simulated time.
 
 Per step ``k`` it publishes, in this order: the measurement ``alqg/joint_states`` (velocity =
 wheel rates, effort = torques, position = integrated wheel angles; first, so that the controller
-starts at once), ``/clock`` (``t_k``), the ground truth (``alqg/ground_truth/joint_states`` then
+starts at once), ``/clock`` (``t_k``, every ``clock_period`` steps: a 100 Hz sim clock by
+default, as gazebo_ros publishes its clock at a ``publish_rate`` below the physics rate), the
+ground truth (``alqg/ground_truth/joint_states`` then
 ``alqg/ground_truth/params``) and the body twist, all stamped ``t_k = k dt_ns``. The ground
 truth and the twist are evaluation outputs that nothing in the loop reads: they are built and
 published only while someone subscribes
@@ -193,7 +195,8 @@ class PlantNode(Node):
         y = plant.measure()
         # the measurement first: the controller starts while the rest goes out
         self._pub_joints.publish(self._write_joints(stamp, y, self._angles))
-        self._pub_clock.publish(self._write_clock(stamp))
+        if k % self._values['clock_period'] == 0:
+            self._pub_clock.publish(self._write_clock(stamp))
         x_true = plant.true_state
         publish_if_subscribed(self._pub_truth,
                               lambda: self._write_truth(stamp, x_true, self._angles))

@@ -1,10 +1,13 @@
 """
 The reference node: wheel-rate set-points on ``alqg/reference`` (JointState velocity).
 
-It follows the plant's ``/clock``: when it sees ``t_k`` it publishes the set-point for
-``t_k+1`` (and for ``t_k`` too on its first tick, or after the clock jumped back to a new run),
-so the set-point of every step is already at the controller when the measurement arrives and
-the reference is never on the lockstep critical path. Set-points are computed from the integer
+It follows the plant's ``/clock``: when it sees ``t_k`` it publishes the set-points it has not
+sent yet up to step ``k + lookahead`` (from ``r_k`` on its first tick, or after the clock jumped
+back to a new run). With ``lookahead`` at least the plant's ``clock_period`` (both 10 by
+default), the set-point of every step is already at the controller when the measurement
+arrives and the reference is never on the lockstep critical path; a clock that outruns the
+set-points is counted (``clock_gaps``) and logged, and the late set-points go out at once.
+With ``source = cmd_vel`` a twist therefore takes effect up to ``lookahead`` steps later. Set-points are computed from the integer
 step index recovered from the stamp, with :meth:`SquareWave.value`, exactly as offline. The node
 reads ``/clock`` itself, so ``use_sim_time`` keeps ROS's default (false): a time source would
 add a second ``/clock`` delivery per step for a clock nothing here reads (the cmd_vel timeout
@@ -70,10 +73,12 @@ class ReferenceNode(Node):
         self.create_subscription(conversions.TwistStamped, topic('cmd_vel'), self._on_cmd_vel,
                                  qos('cmd_vel'))
         self._write = conversions.SetpointWriter()
-        self._last_k: Optional[int] = None
+        self._lookahead = int(self._values['lookahead'])
+        self._last_clock: Optional[int] = None
+        self._published = -1  # the last step whose set-point was sent
         self._twist_rates: Optional[np.ndarray] = None
         self._twist_time = 0.0
-        self.counters: Dict[str, int] = {'published': 0, 'rejected_cmd_vel': 0}
+        self.counters: Dict[str, int] = {'published': 0, 'rejected_cmd_vel': 0, 'clock_gaps': 0}
 
     def _on_parameters(self, changes: Dict[str, Any]) -> Optional[str]:
         """Accept runtime changes of the dynamic parameters (already range-checked)."""
@@ -109,14 +114,20 @@ class ReferenceNode(Node):
         self.counters['published'] += 1
 
     def _on_clock(self, msg: conversions.Clock) -> None:
-        """On ``t_k`` publish ``r_k+1`` (and ``r_k`` on the first tick of a run)."""
+        """On ``t_k`` publish the set-points not yet sent up to ``r_k+lookahead``."""
         k = step_from_stamp_ns(conversions.ns_from_stamp(msg.clock), self._dt)
-        last = self._last_k
-        if last is None or k < last - 1:
-            last = k - 1  # first tick of a run: r_k too
-        for j in range(last + 1, k + 2):
+        if self._last_clock is None or k < self._last_clock:
+            self._published = k - 1  # first tick of a run (or a new run): r_k too
+        elif k > self._published:
+            # the set-points of steps up to k are late: the controller waited for them
+            self.counters['clock_gaps'] += 1
+            self._log.warn('lookahead', f'/clock at step {k} is past the last set-point '
+                                        f'(step {self._published}): set lookahead >= the '
+                                        "plant's clock_period")
+        self._last_clock = k
+        for j in range(self._published + 1, k + self._lookahead + 1):
             self._publish(j)
-        self._last_k = max(last, k + 1)
+        self._published = max(self._published, k + self._lookahead)
 
     def _on_cmd_vel(self, msg: conversions.TwistStamped) -> None:
         """Turn a body velocity into wheel-rate set-points (rejecting bad ones)."""
