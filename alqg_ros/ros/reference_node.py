@@ -7,11 +7,11 @@ back to a new run). With ``lookahead`` at least the plant's ``clock_period`` (bo
 default), the set-point of every step is already at the controller when the measurement
 arrives and the reference is never on the lockstep critical path; a clock that outruns the
 set-points is counted (``clock_gaps``) and logged, and the late set-points go out at once.
-With ``source = cmd_vel`` a twist therefore takes effect up to ``lookahead`` steps later. Set-points are computed from the integer
-step index recovered from the stamp, with :meth:`SquareWave.value`, exactly as offline. The node
-reads ``/clock`` itself, so ``use_sim_time`` keeps ROS's default (false): a time source would
-add a second ``/clock`` delivery per step for a clock nothing here reads (the cmd_vel timeout
-is wall-clock time).
+With ``source = cmd_vel`` a twist therefore takes effect up to ``lookahead`` steps later.
+Set-points are computed from the integer step index recovered from the stamp, with
+:meth:`SquareWave.value`, exactly as offline. The node reads ``/clock`` itself, so
+``use_sim_time`` keeps ROS's default (false): a time source would add a second ``/clock``
+delivery for a clock nothing here reads (the cmd_vel timeout is wall-clock time).
 
 ``source = square_wave``: the paper's 4 Hz square wave (levels and frequency as parameters).
 ``source = cmd_vel``: the newest ``geometry_msgs/TwistStamped`` on ``alqg/cmd_vel`` (as
