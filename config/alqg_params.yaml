@@ -41,6 +41,9 @@
     # [plant] ground-truth and /clock subscribers (monitor, recorder) to wait for before step 0; an
     # integer in [0, 1000]
     expected_truth_subscribers: 0
+    # [plant] publish /clock every this many steps (10: a 100 Hz sim clock at dt = 1 ms; the
+    # reference needs lookahead >= clock_period); an integer in [1, 1000000]
+    clock_period: 10
     # [plant] publish the plant status on /diagnostics every this many steps; an integer in [1,
     # 1000000000]
     diagnostics_period: 100
@@ -92,6 +95,9 @@
     low: [1.0, 1.0]
     # [reference] whether the wave starts high at t = 0; true or false
     start_high: true
+    # [reference] on /clock t_k publish the set-points up to step k + lookahead (must be >= the
+    # plant's clock_period); an integer in [1, 1000000]
+    lookahead: 10
     # [reference] wall-clock s after which a silent cmd_vel falls back to zero set-points; a double
     # in (0.0, 3600.0]
     cmd_vel_timeout: 0.5

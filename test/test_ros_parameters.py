@@ -148,3 +148,13 @@ def test_scenario_with_other_duration_maps_it():
 
 def test_paper_scenarios_exist():
     assert set(PAPER) <= set(scenario_names())
+
+
+def test_config_params_file_sets_every_declared_parameter_to_its_default():
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[1] / 'config' / 'alqg_params.yaml'
+    values = p.read_params_file(str(path))
+    for node, specs in p.NODE_PARAMETERS.items():
+        assert set(values[node]) == {spec.name for spec in specs}, node
+        for spec in specs:
+            assert values[node][spec.name] == spec.default, (node, spec.name)
