@@ -34,12 +34,49 @@ _FRAME = struct.Struct('<HqqII')  # channel index, log time, publish time, seque
 _MESSAGES, _TOPIC, _FLUSH, _CUSTOM, _CLOSE = b'M', b'T', b'F', b'C', b'X'
 
 
-def _child(conn, results, output_dir: str, bag_name: str, options: dict) -> None:
+def lower_priority(increment: int) -> int:
+    """
+    Add ``increment`` to the niceness of every thread of this process (Linux: per thread).
+
+    Threads created later inherit their creator's niceness. The recorder executable and the
+    writer helper use it; an in-process recorder never changes the graph process' priority.
+
+    Parameters
+    ----------
+    increment : int
+        Niceness to add (0 or less does nothing); the result is capped at 19.
+
+    Returns
+    -------
+    int
+        Number of threads changed.
+
+    """
+    if increment <= 0:
+        return 0
+    try:
+        threads = [int(tid) for tid in os.listdir('/proc/self/task')]
+    except OSError:
+        threads = [0]  # the calling thread
+    changed = 0
+    for tid in threads:
+        try:
+            current = os.getpriority(os.PRIO_PROCESS, tid)
+            os.setpriority(os.PRIO_PROCESS, tid, min(19, current + increment))
+            changed += 1
+        except OSError:
+            pass  # a thread that just ended
+    return changed
+
+
+def _child(conn, results, output_dir: str, bag_name: str, options: dict,
+           nice: int = 0) -> None:
     """Run the real writer until the parent closes (or dies)."""
     # Ctrl-C in a terminal signals the whole process group: the parent decides when the bag
     # ends (it closes the pipe, or dies), so the helper ignores SIGINT and SIGTERM.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    lower_priority(nice)
     writer = None
     topics = []
     try:
@@ -91,6 +128,9 @@ class OffloadedBagWriter:
         Buffered bytes after which a batch is sent to the child.
     start_timeout : float
         Seconds to wait for the child to create the bag.
+    nice : int
+        Niceness the child adds to its own (0: none); a lower priority lets the writing fill
+        the CPU time the publishing processes leave idle.
     **options
         Passed to :class:`BagWriter` in the child (``compression``, ``chunk_size`` ...).
 
@@ -102,7 +142,7 @@ class OffloadedBagWriter:
     """
 
     def __init__(self, output_dir: str, bag_name: str, batch_bytes: int = 256 * 1024,
-                 start_timeout: float = 60.0, **options) -> None:
+                 start_timeout: float = 60.0, nice: int = 0, **options) -> None:
         """Start the child process and wait until it has created the bag."""
         self.bag_dir = os.path.join(output_dir, bag_name)
         self.storage_file = storage_file_name(bag_name)
@@ -123,7 +163,7 @@ class OffloadedBagWriter:
         reader, self._conn = context.Pipe(duplex=False)
         self._results, sender = context.Pipe(duplex=False)
         self._process = context.Process(
-            target=_child, args=(reader, sender, output_dir, bag_name, options),
+            target=_child, args=(reader, sender, output_dir, bag_name, options, int(nice)),
             name=f'bag-writer-{bag_name}', daemon=True)
         self._process.start()
         reader.close()
@@ -135,6 +175,11 @@ class OffloadedBagWriter:
         if kind != 'ready':
             self._process.join(5)
             raise BagWriteError(f'cannot create bag {self.bag_dir!r}: {detail}')
+
+    @property
+    def pid(self) -> Optional[int]:
+        """Process id of the writer process."""
+        return self._process.pid
 
     def _check(self) -> None:
         if self.failed is None and self._results.poll():

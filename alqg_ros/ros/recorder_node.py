@@ -40,7 +40,7 @@ from typing import Dict, Iterator, List, Optional, Sequence
 from alqg_ros.ament_env import ensure_ament_prefix
 from alqg_ros.bag.errors import BagError, BagWriteError
 from alqg_ros.bag.metadata import DURATION_INFINITE_NS, QosProfile
-from alqg_ros.bag.offload import OffloadedBagWriter
+from alqg_ros.bag.offload import lower_priority, OffloadedBagWriter
 from alqg_ros.bag.writer import BagWriter, COMPRESSIONS, DEFAULT_CHUNK_SIZE
 from alqg_ros.core.errors import ParameterError
 from rcl_interfaces.msg import ParameterDescriptor
@@ -55,6 +55,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 DEFAULT_TOPIC_REGEX = r'/alqg/.*|/clock|/diagnostics'
 #: Seconds between batch takes of the subscriptions' queues (parameter ``poll_period``).
 DEFAULT_POLL_PERIOD = 0.02
+#: Niceness added to the recorder process and its writer helper (parameter ``nice``).
+DEFAULT_NICE = 10
 
 
 def default_bag_name() -> str:
@@ -274,6 +276,10 @@ class RecorderNode(Node):
         declare('custom_data', Parameter.Type.STRING_ARRAY, ParameterDescriptor(
             description='key=value entries for metadata.yaml custom_data (e.g. alqg.dt=0.001, '
                         'alqg.scenario=NAME, read by alqg report)'))
+        declare('nice', DEFAULT_NICE, ParameterDescriptor(
+            description='niceness added to the writer helper and (recorder executable) to the '
+                        'recorder process (0..19), so recording uses the CPU the graph '
+                        'leaves idle'))
         declare('offload_writer', True, ParameterDescriptor(
             description='write the bag in a helper process; the recording thread only queues '
                         'bytes (alqg_ros.bag.offload)'))
@@ -330,12 +336,18 @@ class RecorderNode(Node):
             if not sep or not key:
                 raise ParameterError(f'custom_data entries must be key=value, got {entry!r}')
             custom_data[key] = text
-        writer_class = OffloadedBagWriter if value('offload_writer').value else BagWriter
+        self.nice = int(value('nice').value)
+        if not 0 <= self.nice <= 19:
+            raise ParameterError(f'nice must be in 0..19, got {self.nice}')
+        options = {}
+        writer_class = BagWriter
+        if value('offload_writer').value:
+            writer_class, options = OffloadedBagWriter, {'nice': self.nice}
         self.writer = writer_class(out_dir, value('bag_name').value,
                                    compression=self._compression, custom_data=custom_data,
                                    chunk_size=int(value('chunk_size').value),
                                    flush_interval=float(value('flush_interval').value),
-                                   fsync=bool(value('fsync').value))
+                                   fsync=bool(value('fsync').value), **options)
         self.bag_dir = self.writer.bag_dir
         self._recorded: Dict[str, object] = {}
         self._tapped: Dict[str, list] = {}
@@ -737,6 +749,7 @@ def main(args: Optional[List[str]] = None) -> int:
             return 1 if isinstance(error, BagWriteError) else 2
         executor = make_executor(node.get_parameter('executor').value)
         executor.add_node(node)
+        lower_priority(node.nice)
         while not stop and node.error is None:
             executor.spin_once(timeout_sec=0.1)
         if node.error is None:
