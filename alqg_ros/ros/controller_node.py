@@ -6,10 +6,10 @@ stamp ``t_k`` and calls :meth:`AdaptiveLqgController.step` once per step (``rese
 at ``k = 0``, as :func:`alqg_ros.core.simulation.run_offline` does), then publishes, in one
 callback: first ``alqg/command`` ``[u_r, u_l]`` in V (the plant waits for it), then
 ``alqg/state_estimate`` (x_hat_k, stamp t_k) and ``alqg/param_estimates``
-``[k_f, k_bw_r, k_bw_l]`` (both only while someone subscribes:
-:func:`alqg_ros.ros.node_common.publish_if_subscribed`), and every ``params_period`` steps (or
-when the level changes) ``alqg/params`` (a DiagnosticArray whose key/values are the estimates,
-written with ``repr`` so they are exact, and counters).
+``[k_f, k_bw_r, k_bw_l]``, and every ``params_period`` steps (or when the level changes)
+``alqg/params`` (a DiagnosticArray whose key/values are the estimates, written with ``repr`` so
+they are exact, and counters); these three only while someone subscribes
+(:func:`alqg_ros.ros.node_common.publish_if_subscribed`).
 
 The node reads no clock: every output carries the stamp of its measurement, so
 ``use_sim_time`` keeps ROS's default (false) and the node does not pay a ``/clock`` delivery per
@@ -30,7 +30,7 @@ adapter (the estimates are kept); inconsistent values are refused with the core'
 """
 
 import sys
-from typing import Any, Dict, List, Optional
+from typing import Any, Dict, List, Optional, Tuple
 
 from alqg_ros.core.controller import AdaptiveLqgController, ControllerStep
 from alqg_ros.core.errors import AlqgError, ParameterError
@@ -266,20 +266,21 @@ class ControllerNode(Node):
         self.counters['steps'] += 1
         self.counters['riccati_fallbacks'] += int(step.riccati_fallback)
         self.counters['riccati_failures'] += int(step.riccati_failed)
-        on_bound = bool(np.any(step.at_lower) or np.any(step.at_upper))
+        on_bound = bool(step.at_lower.any() or step.at_upper.any())
         self.counters['bound_hits'] += int(on_bound)
         # the command first: the plant waits for it; the rest goes out while the plant steps
         self._pub_command.publish(self._write_command(step.u))
         publish_if_subscribed(self._pub_estimate, lambda: self._write_estimate(stamp, step.x_hat))
         publish_if_subscribed(self._pub_theta, lambda: self._write_theta(step.theta))
-        level, diagnostics = self._diagnostics(stamp, step, on_bound)
+        level, problems = self._diagnostics(step, on_bound)
         if (step.k % self._values['params_period'] == 0 or level != self._last_level
                 or step.riccati_failed or step.riccati_fallback):
-            self._pub_params.publish(diagnostics())
+            publish_if_subscribed(self._pub_params, lambda: self._build_status(
+                stamp, step, level, problems, dict(self.counters)))
             self._last_level = level
 
-    def _diagnostics(self, stamp: int, step: ControllerStep, on_bound: bool) -> Any:
-        """Return the level of a step and a function building its DiagnosticArray."""
+    def _diagnostics(self, step: ControllerStep, on_bound: bool) -> Tuple[int, List[str]]:
+        """Return the diagnostic level of a step and the problems that set it."""
         problems = []
         level = conversions.LEVEL_OK
         if step.riccati_failed:
@@ -297,8 +298,7 @@ class ControllerNode(Node):
                 and self._controller.k - self._last_reject_k <= self._warn_steps):
             level = max(level, conversions.LEVEL_WARN)
             problems.append('inputs rejected')
-        counters = dict(self.counters)
-        return level, lambda: self._build_status(stamp, step, level, problems, counters)
+        return level, problems
 
     def _build_status(self, stamp: int, step: ControllerStep, level: int, problems: List[str],
                       counters: Dict[str, int]) -> Any:
