@@ -44,7 +44,7 @@ os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 from alqg_ros.core.timebase import step_count  # noqa: E402
 from alqg_ros.experiments.scenario_file import load_scenario  # noqa: E402
 from alqg_ros.ros.domain import release_domain_id, reserve_domain_id  # noqa: E402
-from alqg_ros.ros.node_common import make_executor  # noqa: E402
+from alqg_ros.ros.node_common import make_executor, spin_until_stopped  # noqa: E402
 from alqg_ros.ros.parameters import scenario_parameters, write_params_file  # noqa: E402
 from alqg_ros.ros.qos import data_qos  # noqa: E402
 import rclpy  # noqa: E402
@@ -83,6 +83,7 @@ class _Ping(Node):
     def _on_pong(self, msg: Float64MultiArray) -> None:
         """Count a round trip and send the next ping."""
         self.done += 1
+        self.last_pong = time.perf_counter()
         if self.done < self.count:
             self.pub.publish(self.msg)
 
@@ -124,8 +125,8 @@ def ping_pong(count: int, executor_kind: str, multi_process: bool) -> float:
             return float('nan')
         start = time.perf_counter()
         ping.pub.publish(ping.msg)
-        _spin_until_fast(executor, lambda: ping.done >= count, 120.0)
-        return ping.done / (time.perf_counter() - start)
+        _spin_until_fast(executor, ping, lambda: ping.done >= count, 120.0)
+        return ping.done / (ping.last_pong - start)
     finally:
         if child is not None:
             child.terminate()
@@ -137,11 +138,11 @@ def ping_pong(count: int, executor_kind: str, multi_process: bool) -> float:
         release_domain_id(domain)
 
 
-def _spin_until_fast(executor, condition, timeout: float) -> None:
-    """Spin without a poll timeout between events (the measured loop)."""
+def _spin_until_fast(executor, node, condition, timeout: float) -> None:
+    """Spin inside rclpy as the node processes do (the measured loop), polling every 10 ms."""
     deadline = time.monotonic() + timeout
-    while not condition() and time.monotonic() < deadline:
-        executor.spin_once(timeout_sec=0.1)
+    spin_until_stopped(executor, node, lambda: condition() or time.monotonic() > deadline,
+                       poll_period=0.01)
 
 
 def _pong_main(executor_kind: str) -> int:
@@ -209,9 +210,8 @@ def lockstep_in_process(name: str, duration: float, executor_kind: str,
         add(ControllerNode(context=context, parameter_overrides=params('controller')))
         plant = add(PlantNode(context=context, parameter_overrides=params('plant')))
         _spin_until(executor, lambda: plant.started, 60.0)
-        start = time.perf_counter()
-        _spin_until_fast(executor, lambda: plant.done, 600.0)
-        elapsed = time.perf_counter() - start
+        _spin_until_fast(executor, plant, lambda: plant.done, 600.0)
+        elapsed = plant.finished_at - plant.started_at
         return {'steps_per_s': plant.plant.k / elapsed, 'steps': plant.plant.k}
     finally:
         executor.shutdown()

@@ -119,6 +119,9 @@ class PlantNode(Node):
             'commands_late': 0, 'commands_stale': 0, 'watchdog_trips': 0}
         self.latencies: List[float] = []
         self._created_at = time.monotonic()
+        #: ``time.monotonic()`` at step 0 and after the last step (None until then).
+        self.started_at: Optional[float] = None
+        self.finished_at: Optional[float] = None
         self._startup_timer = self.create_timer(0.005, self._check_startup, clock=self._steady)
         self._watchdog_timer = None
         self._step_timer = None
@@ -176,6 +179,7 @@ class PlantNode(Node):
             return
         self._startup_timer.cancel()
         self._started = True
+        self.started_at = time.monotonic()
         self.get_logger().info(
             f'starting {self._mode} run: {self._n_steps or "unlimited"} steps of '
             f'{self._dt * 1e3:g} ms')
@@ -237,6 +241,7 @@ class PlantNode(Node):
     def _finish(self) -> None:
         """Stop after the last step and report."""
         self._done = True
+        self.finished_at = time.monotonic()
         for timer in (self._watchdog_timer, self._step_timer):
             if timer is not None:
                 timer.cancel()
