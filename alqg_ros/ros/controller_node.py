@@ -93,11 +93,12 @@ class ControllerNode(Node):
                                                 qos('param_estimates'))
         self._realtime = self._values['mode'] == 'realtime'
         # realtime: depth 1, so a controller that falls behind acts on the newest measurement
+        # raw: the two per-step inputs are read from their CDR bytes (conversions.*_from_cdr)
         self.create_subscription(conversions.JointState, topic('joint_states'),
                                  self._on_measurement,
-                                 data_qos(1) if self._realtime else qos('joint_states'))
+                                 data_qos(1) if self._realtime else qos('joint_states'), raw=True)
         self.create_subscription(conversions.JointState, topic('reference'),
-                                 self._on_reference, qos('reference'))
+                                 self._on_reference, qos('reference'), raw=True)
         if self._oracle:
             # The oracle adapter needs the truth: pair ground-truth params with the stamps of
             # the ground-truth joint states, which the plant publishes in the same callback.
@@ -152,11 +153,11 @@ class ControllerNode(Node):
         self._last_reject_k = self._controller.k
         self._log.warn(key, f'{key.replace("_", " ")[:-1]} rejected: {error}')
 
-    def _on_measurement(self, msg: conversions.JointState) -> None:
-        """Store a measurement and run the step if its set-point is there."""
+    def _on_measurement(self, data: bytes) -> None:
+        """Store a measurement (serialised JointState); run the step if its set-point is there."""
         try:
-            stamp, y = conversions.state_from_joint_state(
-                msg, 'joint_states', self._values['max_rate'], self._values['max_torque'])
+            stamp, y = conversions.state_from_cdr(
+                data, 'joint_states', self._values['max_rate'], self._values['max_torque'])
         except AlqgError as error:
             self._reject('rejected_measurements', None, error)
             return
@@ -174,11 +175,10 @@ class ControllerNode(Node):
         self._measurements[stamp] = y
         self._try_steps()
 
-    def _on_reference(self, msg: conversions.JointState) -> None:
-        """Store a set-point by stamp and run a waiting step."""
+    def _on_reference(self, data: bytes) -> None:
+        """Store a set-point (serialised JointState) by stamp and run a waiting step."""
         try:
-            stamp, r = conversions.setpoint_from_joint_state(msg, 'reference',
-                                                             self._values['max_rate'])
+            stamp, r = conversions.setpoint_from_cdr(data, 'reference', self._values['max_rate'])
         except AlqgError as error:
             self._reject('rejected_references', None, error)
             return

@@ -9,10 +9,11 @@ value that crosses DDS arrives bit-identical (CDR carries IEEE doubles).
 """
 
 import math
-from typing import Dict, Iterable, Optional, Sequence, Tuple
+from typing import Any, Dict, Iterable, Optional, Sequence, Tuple
 
 from alqg_ros.core.errors import InputTypeError, NonFiniteError, ParameterError, ShapeError
 from alqg_ros.core.timebase import NANOSECONDS_PER_SECOND
+from alqg_ros.ros import cdr
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped
@@ -321,11 +322,20 @@ class ClockWriter:
         return self._msg
 
 
-def _check_names(msg: JointState, name: str) -> None:
+def _check_names(names: Sequence[str], name: str) -> None:
     """Check that the joint names, when given, are the two wheels in order."""
-    if len(msg.name) and tuple(msg.name) != JOINT_NAMES:
+    if len(names) and tuple(names) != JOINT_NAMES:
         raise ShapeError(f'{name} joint names must be {list(JOINT_NAMES)}, '
-                         f'got {list(msg.name)}')
+                         f'got {list(names)}')
+
+
+def _state(names: Sequence[str], velocity: Sequence[float], effort: Sequence[float],
+           name: str, rate_limit: Optional[float],
+           torque_limit: Optional[float]) -> np.ndarray:
+    """Check names and arrays of a state JointState and return ``x``."""
+    _check_names(names, name)
+    return np.concatenate((_finite_vector(velocity, f'{name}.velocity', 2, rate_limit),
+                           _finite_vector(effort, f'{name}.effort', 2, torque_limit)))
 
 
 def state_from_joint_state(msg: JointState, name: str = 'joint_states',
@@ -361,10 +371,60 @@ def state_from_joint_state(msg: JointState, name: str = 'joint_states',
         If a value exceeds its limit.
 
     """
-    _check_names(msg, name)
-    velocity = _finite_vector(msg.velocity, f'{name}.velocity', 2, rate_limit)
-    effort = _finite_vector(msg.effort, f'{name}.effort', 2, torque_limit)
-    return ns_from_stamp(msg.header.stamp), np.concatenate((velocity, effort))
+    x = _state(msg.name, msg.velocity, msg.effort, name, rate_limit, torque_limit)
+    return ns_from_stamp(msg.header.stamp), x
+
+
+def state_from_cdr(data: bytes, name: str = 'joint_states',
+                   rate_limit: Optional[float] = None,
+                   torque_limit: Optional[float] = None) -> Tuple[int, np.ndarray]:
+    """
+    Read a state from the serialised bytes of a JointState (a raw subscription's message).
+
+    The same checks and results as :func:`state_from_joint_state` on the deserialised message,
+    without building it (:func:`alqg_ros.ros.cdr.read_joint_state`); bytes in another CDR
+    encapsulation go through rclpy's deserialiser.
+
+    Parameters
+    ----------
+    data : bytes
+        Serialised ``sensor_msgs/JointState``.
+    name : str
+        Topic name used in error messages.
+    rate_limit, torque_limit : float, optional
+        As :func:`state_from_joint_state`.
+
+    Returns
+    -------
+    stamp_ns : int
+        The stamp in nanoseconds.
+    x : numpy.ndarray, shape (4,)
+        ``[omega_r, omega_l, tau_r, tau_l]``.
+
+    Raises
+    ------
+    ShapeError
+        If the bytes are malformed or names or array lengths are wrong.
+    NonFiniteError, ParameterError
+        As :func:`state_from_joint_state`.
+
+    """
+    try:
+        fields = cdr.read_joint_state(data)
+    except cdr.UnsupportedEncoding:
+        return state_from_joint_state(_deserialize(data, JointState, name), name, rate_limit,
+                                      torque_limit)
+    x = _state(fields.names, fields.velocity, fields.effort, name, rate_limit, torque_limit)
+    return fields.stamp_ns, x
+
+
+def _deserialize(data: bytes, message_type: Any, name: str) -> Any:
+    """Deserialise with rclpy, turning its failures into :class:`ShapeError`."""
+    from rclpy.serialization import deserialize_message
+    try:
+        return deserialize_message(bytes(data), message_type)
+    except Exception as error:  # rclpy raises RCLError / TypeError / ValueError variants
+        raise ShapeError(f'{name}: not a serialised {message_type.__name__}: {error}') from error
 
 
 def setpoint_from_joint_state(msg: JointState, name: str = 'reference',
@@ -394,9 +454,44 @@ def setpoint_from_joint_state(msg: JointState, name: str = 'reference',
         As :func:`state_from_joint_state`.
 
     """
-    _check_names(msg, name)
+    _check_names(msg.name, name)
     r = _finite_vector(msg.velocity, f'{name}.velocity', 2, rate_limit)
     return ns_from_stamp(msg.header.stamp), r
+
+
+def setpoint_from_cdr(data: bytes, name: str = 'reference',
+                      rate_limit: Optional[float] = None) -> Tuple[int, np.ndarray]:
+    """
+    Read a set-point from the serialised bytes of a JointState (a raw subscription's message).
+
+    Parameters
+    ----------
+    data : bytes
+        Serialised ``sensor_msgs/JointState``.
+    name : str
+        Topic name used in error messages.
+    rate_limit : float, optional
+        As :func:`setpoint_from_joint_state`.
+
+    Returns
+    -------
+    stamp_ns : int
+        The stamp in nanoseconds.
+    r : numpy.ndarray, shape (2,)
+        ``[omega_r_ref, omega_l_ref]``.
+
+    Raises
+    ------
+    ShapeError, NonFiniteError, ParameterError
+        As :func:`state_from_cdr`.
+
+    """
+    try:
+        fields = cdr.read_joint_state(data)
+    except cdr.UnsupportedEncoding:
+        return setpoint_from_joint_state(_deserialize(data, JointState, name), name, rate_limit)
+    _check_names(fields.names, name)
+    return fields.stamp_ns, _finite_vector(fields.velocity, f'{name}.velocity', 2, rate_limit)
 
 
 def array_message(values: Iterable[float]) -> Float64MultiArray:
@@ -470,6 +565,36 @@ def command_from_message(msg: Float64MultiArray, max_voltage: float) -> np.ndarr
 
     """
     return array_from_message(msg, 2, 'command', max_voltage)
+
+
+def command_from_cdr(data: bytes, max_voltage: float) -> np.ndarray:
+    """
+    Read a voltage command from the serialised bytes of a Float64MultiArray.
+
+    Parameters
+    ----------
+    data : bytes
+        Serialised ``std_msgs/Float64MultiArray`` (a raw subscription's message).
+    max_voltage : float
+        As :func:`command_from_message`.
+
+    Returns
+    -------
+    numpy.ndarray, shape (2,)
+        The command.
+
+    Raises
+    ------
+    ShapeError, NonFiniteError, ParameterError
+        If the bytes are malformed, or as :func:`command_from_message`.
+
+    """
+    try:
+        values = cdr.read_float64_multi_array(data)
+    except cdr.UnsupportedEncoding:
+        return command_from_message(_deserialize(data, Float64MultiArray, 'command'),
+                                    max_voltage)
+    return _finite_vector(values, 'command', 2, max_voltage)
 
 
 def twist_message(stamp_ns: int, linear: float, angular: float,

@@ -98,8 +98,10 @@ class PlantNode(Node):
                                                 qos('body_twist'))
         self._pub_diag = self.create_publisher(conversions.DiagnosticArray, topic('diagnostics'),
                                                qos('diagnostics'))
+        # raw: the command is read from its CDR bytes (conversions.command_from_cdr)
         self._sub_command = self.create_subscription(
-            conversions.Float64MultiArray, topic('command'), self._on_command, qos('command'))
+            conversions.Float64MultiArray, topic('command'), self._on_command, qos('command'),
+            raw=True)
 
         self._write_truth = conversions.StateWriter()
         self._write_joints = conversions.StateWriter()
@@ -252,10 +254,10 @@ class PlantNode(Node):
             f'{latency["p50"] * 1e3:.3f} ms, p99 {latency["p99"] * 1e3:.3f} ms')
 
     # ----------------------------------------------------------------------------------------
-    def _on_command(self, msg: conversions.Float64MultiArray) -> None:
-        """Validate a command; in lockstep apply it to the step that waits for it."""
+    def _on_command(self, data: bytes) -> None:
+        """Validate a command (serialised); in lockstep apply it to the step that waits for it."""
         try:
-            u = conversions.command_from_message(msg, self._values['max_voltage'])
+            u = conversions.command_from_cdr(data, self._values['max_voltage'])
         except AlqgError as error:
             self.counters['commands_rejected'] += 1
             self._log.warn('bad_command', f'rejected command: {error}')
