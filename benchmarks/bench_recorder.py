@@ -19,10 +19,10 @@ Modes (default ``none,inprocess-offload,mp-none,mp-record``):
   --in-process --record`` builds it (writer helper process, batch takes); ``inprocess``: the
   same writing inline;
 - ``mp-none``: the multi-process graph as ``alqg run`` starts it (each node its own process,
-  the commands of :func:`alqg_ros.cli.run.node_command`), no recorder; ``mp-record``: the same
-  plus the ``recorder`` process started as ``alqg run --record`` starts it. Steps per second
-  come from the plant's own log (first step to last command), so the benchmark adds no reader
-  to the graph; ``alqg run``'s monitor is left out of both;
+  the commands of :func:`alqg_ros.cli.run.node_command`, ``alqg run``'s monitor in this
+  process), no recorder; ``mp-record``: the same plus the ``recorder`` process started as
+  ``alqg run --record`` starts it. Steps per second come from the plant's own log (first step
+  to last command);
 - ``process``, ``process-offload``, ``process-single``: the in-process graph with the recorder
   as a separate process (inline writer / writer helper / SingleThreadedExecutor with
   ``poll_period:=0``); ``tap``, ``tap-sync``: :meth:`RecorderNode.attach_publishers`.
@@ -80,6 +80,38 @@ def _count_publishes(nodes) -> Dict[str, int]:
                 return _original(msg)
             pub.publish = publish
     return counts
+
+
+def process_cpu(pid: Optional[int]) -> float:
+    """
+    Return the CPU seconds (user + system) used so far by process ``pid`` and its children.
+
+    Parameters
+    ----------
+    pid : int or None
+        Process id (None: 0.0).
+
+    Returns
+    -------
+    float
+        Seconds, from ``/proc`` (children still running are included; NaN without ``/proc``).
+
+    """
+    if pid is None:
+        return 0.0
+    pids, total = [pid], 0
+    try:
+        while pids:
+            current = pids.pop()
+            with open(f'/proc/{current}/stat') as stat:
+                fields = stat.read().rsplit(')', 1)[1].split()
+            total += int(fields[11]) + int(fields[12])
+            for tid in os.listdir(f'/proc/{current}/task'):
+                with open(f'/proc/{current}/task/{tid}/children') as children:
+                    pids += [int(c) for c in children.read().split()]
+    except OSError:
+        return float('nan')
+    return total / os.sysconf('SC_CLK_TCK')
 
 
 def start_recorder_process(domain_id: int, out_dir: str, name: str,
@@ -147,7 +179,9 @@ def run_graph(scenario, record: Optional[str] = None, out_dir: Optional[str] = N
     -------
     dict
         ``steps``, ``seconds`` (from step 0 to the last command), ``steps_per_s``,
-        ``published`` (topic -> count), ``bag`` (directory or None), ``recorder_rc``.
+        ``published`` (topic -> count), ``bag`` (directory or None), ``recorder_rc``,
+        ``graph_cpu_s`` (this process during the run) and ``recorder_cpu_s`` (recorder process
+        or writer helper, with their children, during the run).
 
     """
     domain = reserve_domain_id()
@@ -205,10 +239,14 @@ def run_graph(scenario, record: Optional[str] = None, out_dir: Optional[str] = N
         deadline = time.monotonic() + timeout
         while not plant.started and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.001)
+        side = proc.pid if proc is not None else getattr(recorder and recorder.writer, 'pid', None)
+        cpu_graph, cpu_side = time.process_time(), process_cpu(side)
         start = time.perf_counter()
         while not plant.done and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.1)
         seconds = time.perf_counter() - start
+        result['graph_cpu_s'] = time.process_time() - cpu_graph
+        result['recorder_cpu_s'] = process_cpu(side) - cpu_side
         if plant.failed or not plant.done:
             raise RuntimeError(f'plant did not finish: {plant.failed}')
         steps = int(scenario.n_steps)
@@ -257,10 +295,11 @@ def run_multiprocess(scenario, record: bool, out_dir: str, bag_name: str = 'run'
 
     Reference, controller and (with ``record``) the recorder are started with the commands of
     :func:`alqg_ros.cli.run.node_command` and the environment of
-    :func:`alqg_ros.cli.run.child_environment`; once the recorder subscribes to the upstream
-    topics the plant is started, waiting for the recorder on its own topics
-    (``expected_subscribers``). This process only queries the graph (no subscription), so the
-    graph carries exactly the recorder's extra readers.
+    :func:`alqg_ros.cli.run.child_environment`; this process spins ``alqg run``'s
+    :class:`~alqg_ros.ros.graph_monitor.GraphMonitor` (which subscribes to every graph topic);
+    once the recorder subscribes to the upstream topics the plant is started, waiting for the
+    monitor and the recorder on its own topics (``expected_subscribers``), as ``alqg run``
+    configures it. Steps per second come from the plant's log, not from the monitor.
 
     Parameters
     ----------
@@ -283,11 +322,12 @@ def run_multiprocess(scenario, record: bool, out_dir: str, bag_name: str = 'run'
 
     """
     from alqg_ros.cli.run import child_environment, effective_parameters, node_command
+    from alqg_ros.ros.graph_monitor import GraphMonitor
     from alqg_ros.ros.parameters import write_params_file
     domain = reserve_domain_id()
     generated, _ = effective_parameters(scenario, 'lockstep', None)
-    generated['plant']['expected_subscribers'] = 1 + int(record)
-    generated['plant']['expected_truth_subscribers'] = int(record)
+    generated['plant']['expected_subscribers'] = 2 + int(record)
+    generated['plant']['expected_truth_subscribers'] = 1 + int(record)
     generated['plant']['exit_when_done'] = True
     run_dir = tempfile.mkdtemp(prefix=f'{bag_name}_', dir=out_dir)
     params = write_params_file(generated, os.path.join(run_dir, 'params.yaml'))
@@ -309,7 +349,9 @@ def run_multiprocess(scenario, record: bool, out_dir: str, bag_name: str = 'run'
     context = Context()
     rclpy.init(context=context, domain_id=domain,
                signal_handler_options=rclpy.SignalHandlerOptions.NO)
-    probe = rclpy.create_node('bench_probe', context=context)
+    executor = make_executor(context, 'events')
+    monitor = GraphMonitor(scenario.dt, context=context)
+    executor.add_node(monitor)
     result: Dict[str, object] = {'bag': None, 'recorder_rc': None}
     try:
         start('reference', [params])
@@ -322,18 +364,14 @@ def run_multiprocess(scenario, record: bool, out_dir: str, bag_name: str = 'run'
             for name, child in children.items():
                 if child.poll() is not None:
                     raise RuntimeError(f'{name} exited early:\n{log_tail(name)}')
-            return all(probe.count_publishers(t) >= 1 and (not record or any(
-                i.node_name == 'recorder' for i in probe.get_subscriptions_info_by_topic(t)))
+            return all(monitor.count_publishers(t) >= 1 and (not record or any(
+                i.node_name == 'recorder' for i in monitor.get_subscriptions_info_by_topic(t)))
                 for t in UPSTREAM_TOPICS)
-        while not ready():
-            if time.monotonic() > deadline:
-                raise TimeoutError('controller, reference or recorder did not come up')
-            time.sleep(0.02)  # polling the graph from outside: nothing to spin here
+        _spin_until(executor, ready, timeout, 'controller, reference and recorder')
         start('plant', [params])
-        try:
-            code = children['plant'].wait(timeout=max(1.0, deadline - time.monotonic()))
-        except subprocess.TimeoutExpired:
-            raise TimeoutError(f'plant did not finish:\n{log_tail("plant")}')
+        _spin_until(executor, lambda: children['plant'].poll() is not None,
+                    max(1.0, deadline - time.monotonic()), 'the plant to finish')
+        code = children['plant'].returncode
         if code != 0:
             raise RuntimeError(f'plant exited with {code}:\n{log_tail("plant")}')
         stamps = {}
@@ -361,7 +399,8 @@ def run_multiprocess(scenario, record: bool, out_dir: str, bag_name: str = 'run'
             if child.poll() is None:
                 child.kill()
                 child.wait()
-        probe.destroy_node()
+        executor.shutdown()
+        monitor.destroy_node()
         if context.ok():
             rclpy.shutdown(context=context)
         release_domain_id(domain)
@@ -470,6 +509,11 @@ def main(argv: Optional[List[str]] = None) -> int:
                                        bag_name=name)
                 rates[mode].append(result['steps_per_s'])
                 line = f'rep {rep} {mode:>17}: {result["steps_per_s"]:7.0f} steps/s'
+                if 'graph_cpu_s' in result:
+                    per_step = {key: 1e6 * result[key] / result['steps']
+                                for key in ('graph_cpu_s', 'recorder_cpu_s')}
+                    line += (f'  CPU/step: graph {per_step["graph_cpu_s"]:4.0f} us, recorder '
+                             f'{per_step["recorder_cpu_s"]:4.0f} us')
                 if result['bag']:
                     missing = missing_messages(result, scenario.n_steps)
                     lost = lost or bool(missing)
