@@ -589,12 +589,42 @@ def command_from_cdr(data: bytes, max_voltage: float) -> np.ndarray:
         If the bytes are malformed, or as :func:`command_from_message`.
 
     """
+    return array_from_cdr(data, 2, 'command', max_voltage)
+
+
+def array_from_cdr(data: bytes, length: int, name: str,
+                   limit: Optional[float] = None) -> np.ndarray:
+    """
+    Read and check the serialised bytes of a ``Float64MultiArray`` of a known length.
+
+    Parameters
+    ----------
+    data : bytes
+        Serialised ``std_msgs/Float64MultiArray`` (a raw subscription's message).
+    length : int
+        Required number of values.
+    name : str
+        Topic name used in error messages.
+    limit : float, optional
+        Largest allowed magnitude of each value.
+
+    Returns
+    -------
+    numpy.ndarray, shape (length,)
+        The values.
+
+    Raises
+    ------
+    ShapeError, NonFiniteError, ParameterError
+        If the bytes are malformed, or as :func:`array_from_message`.
+
+    """
     try:
         values = cdr.read_float64_multi_array(data)
     except cdr.UnsupportedEncoding:
-        return command_from_message(_deserialize(data, Float64MultiArray, 'command'),
-                                    max_voltage)
-    return _finite_vector(values, 'command', 2, max_voltage)
+        return array_from_message(_deserialize(data, Float64MultiArray, name), length, name,
+                                  limit)
+    return _finite_vector(values, name, length, limit)
 
 
 def twist_message(stamp_ns: int, linear: float, angular: float,

@@ -49,54 +49,51 @@ class GraphMonitor(Node):
         self.last_message_time: Optional[float] = None
         self.last_params: Optional[conversions.DiagnosticArray] = None
         self.diagnostics: List[conversions.DiagnosticArray] = []
-        sub = self.create_subscription
-        sub(conversions.JointState, topic('joint_states'),
-            lambda m: self._stamped('y', m), qos('joint_states'))
-        sub(conversions.JointState, topic('ground_truth'), self._on_truth, qos('ground_truth'))
-        sub(conversions.Float64MultiArray, topic('ground_truth_params'),
-            lambda m: self._unstamped('theta_true', 'truth', 'theta_true', m),
-            qos('ground_truth_params'))
-        sub(conversions.JointState, topic('state_estimate'), self._on_estimate,
-            qos('state_estimate'))
-        sub(conversions.Float64MultiArray, topic('command'),
-            lambda m: self._unstamped('u', 'estimate', 'u', m), qos('command'))
-        sub(conversions.Float64MultiArray, topic('param_estimates'),
-            lambda m: self._unstamped('theta_hat', 'estimate', 'theta_hat', m),
-            qos('param_estimates'))
-        sub(conversions.JointState, topic('reference'), self._on_reference, qos('reference'))
-        sub(conversions.DiagnosticArray, topic('params'), self._on_params, qos('params'))
-        sub(conversions.DiagnosticArray, topic('diagnostics'), self.diagnostics.append,
-            qos('diagnostics'))
+
+        # the per-step topics raw: read from their CDR bytes without building messages
+        def raw(msg_type: Any, key: str, callback: Any) -> None:
+            self.create_subscription(msg_type, topic(key), callback, qos(key), raw=True)
+
+        raw(conversions.JointState, 'joint_states', lambda m: self._stamped('y', m))
+        raw(conversions.JointState, 'ground_truth', self._on_truth)
+        raw(conversions.Float64MultiArray, 'ground_truth_params',
+            lambda m: self._unstamped('theta_true', 'truth', 'theta_true', m))
+        raw(conversions.JointState, 'state_estimate', self._on_estimate)
+        raw(conversions.Float64MultiArray, 'command',
+            lambda m: self._unstamped('u', 'estimate', 'u', m))
+        raw(conversions.Float64MultiArray, 'param_estimates',
+            lambda m: self._unstamped('theta_hat', 'estimate', 'theta_hat', m))
+        raw(conversions.JointState, 'reference', self._on_reference)
+        self.create_subscription(conversions.DiagnosticArray, topic('params'), self._on_params,
+                                 qos('params'))
+        self.create_subscription(conversions.DiagnosticArray, topic('diagnostics'),
+                                 self.diagnostics.append, qos('diagnostics'))
         self.subscribed_topics = [topic(key) for key in (
             'joint_states', 'ground_truth', 'ground_truth_params', 'state_estimate', 'command',
             'param_estimates', 'reference')]
 
-    def _k(self, msg: Any) -> int:
-        """Return the step of a stamped message."""
-        return step_from_stamp_ns(conversions.ns_from_stamp(msg.header.stamp), self._dt)
-
-    def _stamped(self, name: str, msg: conversions.JointState) -> Optional[int]:
-        """Store a state-like message under its step."""
+    def _stamped(self, name: str, data: bytes) -> Optional[int]:
+        """Store a state-like message (serialised JointState) under its step."""
         try:
-            _, x = conversions.state_from_joint_state(msg, name)
+            stamp, x = conversions.state_from_cdr(data, name)
         except AlqgError:
             self.rejected += 1
             return None
-        k = self._k(msg)
+        k = step_from_stamp_ns(stamp, self._dt)
         self.series[name][k] = x
         self.last_message_time = time.monotonic()
         if self.first_message_time is None:
             self.first_message_time = self.last_message_time
         return k
 
-    def _on_truth(self, msg: conversions.JointState) -> None:
+    def _on_truth(self, msg: bytes) -> None:
         """Store the true state and queue its step for the true parameters."""
         k = self._stamped('x_true', msg)
         if k is not None:
             self._pending['truth'].append(k)
             self._pair('truth', 'theta_true')
 
-    def _on_estimate(self, msg: conversions.JointState) -> None:
+    def _on_estimate(self, msg: bytes) -> None:
         """Store the estimate and queue its step for command and parameter estimates."""
         k = self._stamped('x_hat', msg)
         if k is not None:
@@ -104,25 +101,24 @@ class GraphMonitor(Node):
             self._pair('estimate', 'u')
             self._pair('estimate', 'theta_hat')
 
-    def _on_reference(self, msg: conversions.JointState) -> None:
-        """Store a set-point under its step."""
+    def _on_reference(self, data: bytes) -> None:
+        """Store a set-point (serialised JointState) under its step."""
         try:
-            _, r = conversions.setpoint_from_joint_state(msg)
+            stamp, r = conversions.setpoint_from_cdr(data)
         except AlqgError:
             self.rejected += 1
             return
-        self.series['r'][self._k(msg)] = r
+        self.series['r'][step_from_stamp_ns(stamp, self._dt)] = r
 
     def _on_params(self, msg: conversions.DiagnosticArray) -> None:
         """Keep the newest controller diagnostics."""
         self.last_params = msg
 
-    def _unstamped(self, name: str, anchor: str, queue: str,
-                   msg: conversions.Float64MultiArray) -> None:
-        """Queue an unstamped array and pair it with its stamped companion."""
+    def _unstamped(self, name: str, anchor: str, queue: str, data: bytes) -> None:
+        """Queue an unstamped array (serialised) and pair it with its stamped companion."""
         width = 2 if name == 'u' else 3
         try:
-            values = conversions.array_from_message(msg, width, name)
+            values = conversions.array_from_cdr(data, width, name)
         except AlqgError:
             self.rejected += 1
             return
