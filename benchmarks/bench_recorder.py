@@ -11,18 +11,21 @@ noise hits all of them alike, and prints steps per second; the summary gives the
 range) of each mode and the cost of recording against the same graph without a recorder
 (target: at most 20 %). Every bag is checked against what was published.
 
-Modes (default ``none,inprocess-offload,mp-none,mp-record``):
+Modes (default ``ip-none,ip-record,mp-none,mp-record,none,inprocess-offload``):
 
-- ``none``: plant, controller and reference in this process on one EventsExecutor (the
-  in-process graph of ``alqg run --in-process``), no recorder;
-- ``inprocess-offload``: the same with a :class:`RecorderNode` in that executor, as ``alqg run
-  --in-process --record`` builds it (writer helper process, batch takes); ``inprocess``: the
-  same writing inline;
+- ``ip-none``: plant, controller and reference in this process on one EventsExecutor with
+  ``alqg run``'s :class:`~alqg_ros.ros.graph_monitor.GraphMonitor` (the graph of ``alqg run
+  --in-process``); ``ip-record``: the same plus a :class:`RecorderNode` in that executor, as
+  ``alqg run --in-process --record`` builds it (writer helper process, batch takes);
 - ``mp-none``: the multi-process graph as ``alqg run`` starts it (each node its own process,
-  the commands of :func:`alqg_ros.cli.run.node_command`, ``alqg run``'s monitor in this
-  process), no recorder; ``mp-record``: the same plus the ``recorder`` process started as
-  ``alqg run --record`` starts it. Steps per second come from the plant's own log (first step
-  to last command);
+  the commands of :func:`alqg_ros.cli.run.node_command`, the monitor in this process), no
+  recorder; ``mp-record``: the same plus the ``recorder`` process started as ``alqg run
+  --record`` starts it. Steps per second come from the plant's own log (first step to last
+  command);
+- ``none``, ``inprocess-offload``, ``inprocess``: the bare in-process graph (no monitor), without
+  and with a recorder in its executor (writer helper / inline writer). The nodes skip the
+  messages nobody subscribes to, so here the recorder's cost includes building and publishing
+  the ground truth, body twist, estimates and diagnostics that only it reads;
 - ``process``, ``process-offload``, ``process-single``: the in-process graph with the recorder
   as a separate process (inline writer / writer helper / SingleThreadedExecutor with
   ``poll_period:=0``); ``tap``, ``tap-sync``: :meth:`RecorderNode.attach_publishers`.
@@ -153,7 +156,8 @@ def _spin_until(executor, condition, timeout: float, what: str) -> None:
 
 
 def run_graph(scenario, record: Optional[str] = None, out_dir: Optional[str] = None,
-              bag_name: str = 'run', timeout: float = 300.0) -> Dict[str, object]:
+              bag_name: str = 'run', timeout: float = 300.0,
+              monitor: bool = False) -> Dict[str, object]:
     """
     Run ``scenario`` through the lockstep graph in this process, optionally recorded.
 
@@ -162,7 +166,7 @@ def run_graph(scenario, record: Optional[str] = None, out_dir: Optional[str] = N
     scenario : alqg_ros.core.scenario.Scenario
         What to run.
     record : {None, 'process', 'process-single', 'process-offload', 'inprocess',
-              'inprocess-offload', 'tap', 'tap-sync'}
+              'inprocess-offload', 'tap', 'tap-sync', 'tap-offload'}
         No recorder, the recorder executable (EventsExecutor; or SingleThreadedExecutor with
         message info), a RecorderNode in the graph's executor subscribing like any node, or a
         RecorderNode recording the graph's publishers directly
@@ -174,6 +178,10 @@ def run_graph(scenario, record: Optional[str] = None, out_dir: Optional[str] = N
         Bag name.
     timeout : float
         Wall-clock limit, s.
+    monitor : bool
+        Add ``alqg run``'s :class:`~alqg_ros.ros.graph_monitor.GraphMonitor` to the executor,
+        as ``alqg run --in-process`` does (it subscribes to every topic, so the nodes build
+        every message, also those they skip while nobody subscribes).
 
     Returns
     -------
@@ -203,11 +211,16 @@ def run_graph(scenario, record: Optional[str] = None, out_dir: Optional[str] = N
         published = _count_publishes(nodes)
         for node in (controller, reference):
             executor.add_node(node)
+        if monitor:
+            from alqg_ros.ros.graph_monitor import GraphMonitor
+            watcher = GraphMonitor(scenario.dt, context=context)
+            nodes.append(watcher)
+            executor.add_node(watcher)
         topics = sorted(published)
         recorder = None
-        if record in ('inprocess', 'inprocess-offload', 'tap', 'tap-sync'):
+        if record in ('inprocess', 'inprocess-offload', 'tap', 'tap-sync', 'tap-offload'):
             recorder = RecorderNode(out_dir, bag_name, context=context, message_info=False,
-                                    offload_writer=record == 'inprocess-offload')
+                                    offload_writer=record.endswith('-offload'))
             nodes.append(recorder)
             executor.add_node(recorder)
             if record.startswith('tap'):
@@ -431,17 +444,19 @@ def bag_counts(bag_dir: str) -> Dict[str, int]:
 PER_STEP_TOPICS = ('/alqg/joint_states', '/alqg/command', '/alqg/state_estimate')
 #: What each mode is, for the summary.
 LABELS = {
+    'ip-none': "in-process graph with alqg run's monitor (alqg run --in-process)",
+    'ip-record': 'the same + recorder in its executor (alqg run --in-process --record)',
+    'ip-tap': 'the same + recorder tapping the publishers, writer helper',
     'none': 'in-process graph, no recorder',
     'inprocess': 'in-process graph + recorder in its executor, inline writer',
-    'inprocess-offload': 'in-process graph + recorder in its executor (alqg run --in-process '
-                         '--record)',
+    'inprocess-offload': 'in-process graph + recorder in its executor, writer helper',
     'process': 'in-process graph + recorder process, inline writer',
     'process-offload': 'in-process graph + recorder process, writer helper',
     'process-single': 'in-process graph + recorder process, one callback per message',
     'tap': 'in-process graph + publishers tapped (background thread)',
     'tap-sync': 'in-process graph + publishers tapped (inline)',
-    'mp-none': 'multi-process graph (alqg run), no recorder',
-    'mp-record': 'multi-process graph + recorder process (alqg run --record)',
+    'mp-none': "multi-process graph with alqg run's monitor (alqg run)",
+    'mp-record': 'the same + recorder process (alqg run --record)',
 }
 
 
@@ -487,7 +502,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('--scenario', default='known')
     parser.add_argument('--duration', type=float, default=2.0, help='seconds of sim time')
     parser.add_argument('--repeats', type=int, default=3)
-    parser.add_argument('--modes', default='none,inprocess-offload,mp-none,mp-record',
+    parser.add_argument('--modes', default='ip-none,ip-record,mp-none,mp-record,none,'
+                        'inprocess-offload',
                         help=f'comma-separated, of {",".join(LABELS)}')
     args = parser.parse_args(argv)
     from alqg_ros.experiments.scenario_file import load_scenario
@@ -504,6 +520,10 @@ def main(argv: Optional[List[str]] = None) -> int:
                 name = f'{mode}_{rep}'
                 if mode.startswith('mp-'):
                     result = run_multiprocess(scenario, mode == 'mp-record', tmp, bag_name=name)
+                elif mode.startswith('ip-'):
+                    record = {'ip-record': 'inprocess-offload', 'ip-tap': 'tap-offload'}
+                    result = run_graph(scenario, record.get(mode), tmp, bag_name=name,
+                                       monitor=True)
                 else:
                     result = run_graph(scenario, None if mode == 'none' else mode, tmp,
                                        bag_name=name)
@@ -525,7 +545,7 @@ def main(argv: Optional[List[str]] = None) -> int:
           'repeats, interleaved: median steps/s (min-max), cost = 1 - with / without')
     median = {m: statistics.median(v) for m, v in rates.items() if v}
     for mode, value in median.items():
-        base = 'mp-none' if mode.startswith('mp-') else 'none'
+        base = mode[:3] + 'none' if mode[:3] in ('mp-', 'ip-') else 'none'
         cost = ''
         if mode != base and base in median:
             cost = f'  cost {100.0 * (1 - value / median[base]):5.1f} %'
