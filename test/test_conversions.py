@@ -9,6 +9,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
 import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -135,28 +137,29 @@ def test_array_message_copies_values_unchanged():
         == values.tolist()
 
 
-def test_state_writer_reuses_one_message_and_matches_state_message():
-    writer = conversions.StateWriter()
-    first = writer(10 ** 9 + 3, [1.0, 2.0, 3.0, 4.0], [0.1, 0.2])
-    assert first == conversions.state_message(10 ** 9 + 3, [1.0, 2.0, 3.0, 4.0], [0.1, 0.2])
-    second = writer(5, [5.0, 6.0, 7.0, 8.0])
-    assert second is first
-    assert conversions.state_from_joint_state(second) == (5, pytest.approx([5.0, 6.0, 7.0, 8.0]))
-    assert list(second.position) == []
+@given(st.integers(0, 10 ** 12), st.lists(st.floats(allow_nan=False), min_size=4, max_size=4),
+       st.one_of(st.none(), st.lists(st.floats(allow_nan=False), min_size=2, max_size=2)))
+@settings(max_examples=100, deadline=None)
+def test_encoders_serialise_what_the_message_builders_build(stamp_ns, x, position):
+    state = conversions.StateEncoder()(stamp_ns, x, position)
+    assert deserialize_message(state, JointState) == conversions.state_message(
+        stamp_ns, x, position)
+    _same_bytes_as_rclpy(state, conversions.state_message(stamp_ns, x, position))
+    setpoint = conversions.SetpointEncoder()(stamp_ns, x[:2])
+    assert deserialize_message(setpoint, JointState) == conversions.joint_state_message(
+        stamp_ns, x[:2], ())
+    _same_bytes_as_rclpy(setpoint, conversions.joint_state_message(stamp_ns, x[:2], ()))
+    array = conversions.encode_array(x[1:])
+    assert deserialize_message(array, Float64MultiArray) == conversions.array_message(x[1:])
+    _same_bytes_as_rclpy(array, conversions.array_message(x[1:]))
+    clock = conversions.encode_clock(stamp_ns)
+    assert deserialize_message(clock, Clock) == conversions.clock_message(stamp_ns)
+    assert clock == serialize_message(conversions.clock_message(stamp_ns))
 
 
-@given(st.integers(0, 10 ** 12), st.lists(st.floats(-1e3, 1e3), min_size=2, max_size=2),
-       st.lists(st.floats(-1e3, 1e3), min_size=3, max_size=3))
-@settings(max_examples=50, deadline=None)
-def test_reusable_writers_equal_the_fresh_builders(stamp_ns, r, theta):
-    setpoints = conversions.SetpointWriter()
-    arrays = conversions.ArrayWriter()
-    clocks = conversions.ClockWriter()
-    assert setpoints(stamp_ns, r) == conversions.joint_state_message(stamp_ns, r, ())
-    assert arrays(theta) == conversions.array_message(theta)
-    assert clocks(stamp_ns) == conversions.clock_message(stamp_ns)
-    # one message each, refilled: what was filled last is what a publish serialises
-    assert setpoints(stamp_ns + 1, theta[:2]) is setpoints(stamp_ns + 2, r)
-    assert conversions.setpoint_from_joint_state(setpoints(7, theta[1:]))[0] == 7
-    assert arrays(r) is arrays(theta) and list(arrays(r).data) == r
-    assert clocks(3) is clocks(stamp_ns) and conversions.ns_from_stamp(clocks(3).clock) == 3
+def _same_bytes_as_rclpy(ours, msg):
+    """Equal to rclpy's bytes except its padding (rclpy leaves stale bytes there, we zeros)."""
+    theirs = serialize_message(msg)
+    assert len(theirs) - 12 <= len(ours) <= len(theirs)
+    differ = [i for i in range(len(ours)) if ours[i] != theirs[i]]
+    assert all(ours[i] == 0 for i in differ), differ

@@ -1,5 +1,5 @@
 """
-Direct reads of the two per-step message types from their serialised CDR bytes.
+Direct reads and writes of the per-step message types as serialised CDR bytes.
 
 The controller's measurements and set-points (``sensor_msgs/JointState``) and the plant's
 commands (``std_msgs/Float64MultiArray``) arrive on raw subscriptions and are read here with
@@ -20,6 +20,11 @@ label, uint32 size, uint32 stride}> dim, uint32 data_offset}, sequence<double> d
 Malformed bytes (truncated, lengths beyond the buffer, a string without its NUL, text that is
 not UTF-8) raise :class:`MalformedMessage`, a :class:`alqg_ros.core.errors.ShapeError`, and
 nothing else.
+
+The writers (:class:`JointStateEncoder`, :func:`encode_float64_multi_array`,
+:func:`encode_clock`) produce the bytes rclpy's ``serialize_message`` produces for the same
+message, without its trailing padding, for ``Publisher.publish(bytes)``: filling and
+converting a Python message costs 9-12 us a publication, these 2-3 us.
 """
 
 import struct
@@ -33,6 +38,10 @@ CDR_LE = b'\x00\x01'
 
 _U32 = struct.Struct('<I')
 _STAMP = struct.Struct('<iI')
+_HEADER_AND_STAMP = struct.Struct('<4siI')
+_PAD = (b'', b'\x00', b'\x00\x00', b'\x00\x00\x00', b'\x00\x00\x00\x00',
+        b'\x00' * 5, b'\x00' * 6, b'\x00' * 7)
+_HEADER = b'\x00\x01\x00\x00'
 
 
 class MalformedMessage(ShapeError):
@@ -195,3 +204,114 @@ def read_float64_multi_array(data: bytes) -> Tuple[float, ...]:
         _, pos = _u32(data, pos, end, 'Float64MultiArray.layout.dim.stride')
     _, pos = _u32(data, pos, end, 'Float64MultiArray.layout.data_offset')
     return _doubles(data, pos, end, 'Float64MultiArray.data')[0]
+
+
+def _encode_string(text: str, offset: int) -> bytes:
+    """Return a CDR string (with its alignment padding) that starts at byte ``offset``."""
+    body = text.encode('utf-8') + b'\x00'
+    return _PAD[-(offset - 4) & 3] + _U32.pack(len(body)) + body
+
+
+def _encode_doubles(values: Tuple[float, ...], offset: int) -> bytes:
+    """Return a CDR sequence<double> (with its alignment padding) that starts at ``offset``."""
+    head = _PAD[-(offset - 4) & 3] + _U32.pack(len(values))
+    if not values:
+        return head
+    offset += len(head)
+    return head + _PAD[-(offset - 4) & 7] + struct.pack(f'<{len(values)}d', *values)
+
+
+class JointStateEncoder:
+    """
+    Serialise ``sensor_msgs/JointState`` messages with fixed names and frame.
+
+    Parameters
+    ----------
+    names : sequence of str
+        Joint names of every message.
+    frame_id : str
+        Header frame of every message.
+
+    """
+
+    def __init__(self, names: Tuple[str, ...], frame_id: str = '') -> None:
+        """Precompute the bytes between the stamp and the arrays."""
+        middle = _encode_string(frame_id, 12)
+        offset = 12 + len(middle)
+        count = _PAD[-(offset - 4) & 3] + _U32.pack(len(names))
+        middle += count
+        offset += len(count)
+        for name in names:
+            text = _encode_string(name, offset)
+            middle += text
+            offset += len(text)
+        self._middle = middle
+        self._offset = offset
+
+    def __call__(self, stamp_ns: int, position: Tuple[float, ...], velocity: Tuple[float, ...],
+                 effort: Tuple[float, ...]) -> bytes:
+        """
+        Return the bytes of one message.
+
+        Parameters
+        ----------
+        stamp_ns : int
+            ``header.stamp`` in nanoseconds (>= 0).
+        position, velocity, effort : sequence of float
+            The three arrays (floats).
+
+        Returns
+        -------
+        bytes
+            The serialised message.
+
+        """
+        sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+        parts = [_HEADER_AND_STAMP.pack(_HEADER, sec, nanosec), self._middle]
+        offset = self._offset
+        for values in (position, velocity, effort):
+            part = _encode_doubles(values, offset)
+            parts.append(part)
+            offset += len(part)
+        return b''.join(parts)
+
+
+def encode_float64_multi_array(values: Tuple[float, ...]) -> bytes:
+    """
+    Serialise a ``std_msgs/Float64MultiArray`` with an empty layout.
+
+    Parameters
+    ----------
+    values : sequence of float
+        The data.
+
+    Returns
+    -------
+    bytes
+        The serialised message.
+
+    """
+    # layout: dim count 0, data_offset 0; data count at offset 12, doubles aligned at 16
+    head = _HEADER + b'\x00' * 8 + _U32.pack(len(values))
+    if not values:
+        return head
+    return head + b'\x00' * 4 + struct.pack(f'<{len(values)}d', *values)
+
+
+def encode_clock(stamp_ns: int) -> bytes:
+    """
+    Serialise a ``rosgraph_msgs/Clock``.
+
+    Parameters
+    ----------
+    stamp_ns : int
+        The time in nanoseconds (>= 0).
+
+    Returns
+    -------
+    bytes
+        The serialised message.
+
+    """
+    sec, nanosec = divmod(stamp_ns, 1_000_000_000)
+    return _HEADER_AND_STAMP.pack(_HEADER, sec, nanosec)

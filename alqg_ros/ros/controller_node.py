@@ -111,9 +111,7 @@ class ControllerNode(Node):
                                      topic('ground_truth_params'), self._on_truth_params,
                                      qos('ground_truth_params'))
 
-        self._write_estimate = conversions.StateWriter()
-        self._write_command = conversions.ArrayWriter()
-        self._write_theta = conversions.ArrayWriter()
+        self._encode_estimate = conversions.StateEncoder()
         self._measurements: Dict[int, np.ndarray] = {}
         self._references: Dict[int, np.ndarray] = {}
         self._last_stamp: Optional[int] = None
@@ -269,9 +267,9 @@ class ControllerNode(Node):
         on_bound = bool(step.at_lower.any() or step.at_upper.any())
         self.counters['bound_hits'] += int(on_bound)
         # the command first: the plant waits for it; the rest goes out while the plant steps
-        self._pub_command.publish(self._write_command(step.u))
-        publish_if_subscribed(self._pub_estimate, lambda: self._write_estimate(stamp, step.x_hat))
-        publish_if_subscribed(self._pub_theta, lambda: self._write_theta(step.theta))
+        self._pub_command.publish(conversions.encode_array(step.u))
+        publish_if_subscribed(self._pub_estimate, lambda: self._encode_estimate(stamp, step.x_hat))
+        publish_if_subscribed(self._pub_theta, lambda: conversions.encode_array(step.theta))
         level, problems = self._diagnostics(step, on_bound)
         if (step.k % self._values['params_period'] == 0 or level != self._last_level
                 or step.riccati_failed or step.riccati_fallback):

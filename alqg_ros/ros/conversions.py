@@ -176,12 +176,13 @@ def state_message(stamp_ns: int, x: Sequence[float],
     return joint_state_message(stamp_ns, (x[0], x[1]), (x[2], x[3]), position)
 
 
-class StateWriter:
+class StateEncoder:
     """
-    Fill and return one reusable JointState per call (publishing serialises it at once).
+    Serialise wheel-state JointStates for ``Publisher.publish(bytes)``.
 
-    Building a fresh message costs about four times more than filling one; a node that
-    publishes the same topic every step keeps one writer per topic.
+    The bytes equal what rclpy serialises for :func:`state_message` with the same arguments
+    (:class:`alqg_ros.ros.cdr.JointStateEncoder`), at a quarter of the cost of filling and
+    converting a message.
 
     Parameters
     ----------
@@ -191,15 +192,13 @@ class StateWriter:
     """
 
     def __init__(self, frame_id: str = '') -> None:
-        """Create the message with the wheel joint names."""
-        self._msg = JointState()
-        self._msg.name = list(JOINT_NAMES)
-        self._msg.header.frame_id = frame_id
+        """Precompute the joint names and the frame."""
+        self._encode = cdr.JointStateEncoder(JOINT_NAMES, frame_id)
 
     def __call__(self, stamp_ns: int, x: Sequence[float],
-                 position: Optional[Sequence[float]] = None) -> JointState:
+                 position: Optional[Sequence[float]] = None) -> bytes:
         """
-        Return the message holding state ``x`` at ``stamp_ns``.
+        Return the serialised message holding state ``x`` at ``stamp_ns``.
 
         Parameters
         ----------
@@ -212,40 +211,24 @@ class StateWriter:
 
         Returns
         -------
-        sensor_msgs.msg.JointState
-            The (reused) message.
+        bytes
+            The serialised ``sensor_msgs/JointState``.
 
         """
-        msg = self._msg
-        sec, nanosec = divmod(int(stamp_ns), NANOSECONDS_PER_SECOND)
-        msg.header.stamp.sec = sec
-        msg.header.stamp.nanosec = nanosec
-        msg.velocity = [float(x[0]), float(x[1])]
-        msg.effort = [float(x[2]), float(x[3])]
-        msg.position = [] if position is None else [float(p) for p in position]
-        return msg
+        return self._encode(int(stamp_ns), () if position is None else tuple(position),
+                            (x[0], x[1]), (x[2], x[3]))
 
 
-class SetpointWriter:
-    """
-    Fill and return one reusable set-point JointState per call (velocity only, no effort).
-
-    Parameters
-    ----------
-    frame_id : str
-        Header frame.
-
-    """
+class SetpointEncoder:
+    """Serialise set-point JointStates (velocity only) for ``Publisher.publish(bytes)``."""
 
     def __init__(self, frame_id: str = '') -> None:
-        """Create the message with the wheel joint names."""
-        self._msg = JointState()
-        self._msg.name = list(JOINT_NAMES)
-        self._msg.header.frame_id = frame_id
+        """Precompute the joint names and the frame."""
+        self._encode = cdr.JointStateEncoder(JOINT_NAMES, frame_id)
 
-    def __call__(self, stamp_ns: int, r: Sequence[float]) -> JointState:
+    def __call__(self, stamp_ns: int, r: Sequence[float]) -> bytes:
         """
-        Return the message holding set-points ``r`` at ``stamp_ns``.
+        Return the serialised message holding set-points ``r`` at ``stamp_ns``.
 
         Parameters
         ----------
@@ -256,70 +239,47 @@ class SetpointWriter:
 
         Returns
         -------
-        sensor_msgs.msg.JointState
-            The (reused) message, equal to ``joint_state_message(stamp_ns, r, ())``.
+        bytes
+            The serialised ``joint_state_message(stamp_ns, r, ())``.
 
         """
-        msg = self._msg
-        sec, nanosec = divmod(int(stamp_ns), NANOSECONDS_PER_SECOND)
-        msg.header.stamp.sec = sec
-        msg.header.stamp.nanosec = nanosec
-        msg.velocity = [float(r[0]), float(r[1])]
-        return msg
+        return self._encode(int(stamp_ns), (), (r[0], r[1]), ())
 
 
-class ArrayWriter:
-    """Fill and return one reusable ``std_msgs/Float64MultiArray`` per call."""
+def encode_array(values: Iterable[float]) -> bytes:
+    """
+    Serialise ``array_message(values)`` for ``Publisher.publish(bytes)``.
 
-    def __init__(self) -> None:
-        """Create the message (no layout)."""
-        self._msg = Float64MultiArray()
+    Parameters
+    ----------
+    values : iterable of float
+        The values.
 
-    def __call__(self, values: Iterable[float]) -> Float64MultiArray:
-        """
-        Return the message holding ``values``, equal to ``array_message(values)``.
+    Returns
+    -------
+    bytes
+        The serialised ``std_msgs/Float64MultiArray`` (no layout).
 
-        Parameters
-        ----------
-        values : iterable of float
-            The values.
-
-        Returns
-        -------
-        std_msgs.msg.Float64MultiArray
-            The (reused) message.
-
-        """
-        self._msg.data = [float(v) for v in values]
-        return self._msg
+    """
+    return cdr.encode_float64_multi_array(tuple(float(v) for v in values))
 
 
-class ClockWriter:
-    """Fill and return one reusable ``rosgraph_msgs/Clock`` per call."""
+def encode_clock(stamp_ns: int) -> bytes:
+    """
+    Serialise ``clock_message(stamp_ns)`` for ``Publisher.publish(bytes)``.
 
-    def __init__(self) -> None:
-        """Create the message."""
-        self._msg = Clock()
+    Parameters
+    ----------
+    stamp_ns : int
+        Simulated time in nanoseconds (>= 0).
 
-    def __call__(self, stamp_ns: int) -> Clock:
-        """
-        Return the message holding ``stamp_ns``, equal to ``clock_message(stamp_ns)``.
+    Returns
+    -------
+    bytes
+        The serialised ``rosgraph_msgs/Clock``.
 
-        Parameters
-        ----------
-        stamp_ns : int
-            Simulated time in nanoseconds (>= 0).
-
-        Returns
-        -------
-        rosgraph_msgs.msg.Clock
-            The (reused) message.
-
-        """
-        sec, nanosec = divmod(int(stamp_ns), NANOSECONDS_PER_SECOND)
-        self._msg.clock.sec = sec
-        self._msg.clock.nanosec = nanosec
-        return self._msg
+    """
+    return cdr.encode_clock(int(stamp_ns))
 
 
 def _check_names(names: Sequence[str], name: str) -> None:

@@ -103,10 +103,8 @@ class PlantNode(Node):
             conversions.Float64MultiArray, topic('command'), self._on_command, qos('command'),
             raw=True)
 
-        self._write_truth = conversions.StateWriter()
-        self._write_joints = conversions.StateWriter()
-        self._write_clock = conversions.ClockWriter()
-        self._write_truth_params = conversions.ArrayWriter()
+        self._encode_truth = conversions.StateEncoder()
+        self._encode_joints = conversions.StateEncoder()
         self._angles = np.zeros(2)
         self._started = False
         self._done = False
@@ -200,14 +198,14 @@ class PlantNode(Node):
         stamp = step_stamp_ns(k, self._dt)
         y = plant.measure()
         # the measurement first: the controller starts while the rest goes out
-        self._pub_joints.publish(self._write_joints(stamp, y, self._angles))
+        self._pub_joints.publish(self._encode_joints(stamp, y, self._angles))
         if k % self._values['clock_period'] == 0:
-            self._pub_clock.publish(self._write_clock(stamp))
+            self._pub_clock.publish(conversions.encode_clock(stamp))
         x_true = plant.true_state
         publish_if_subscribed(self._pub_truth,
-                              lambda: self._write_truth(stamp, x_true, self._angles))
+                              lambda: self._encode_truth(stamp, x_true, self._angles))
         publish_if_subscribed(self._pub_truth_params,
-                              lambda: self._write_truth_params(plant.true_params()))
+                              lambda: conversions.encode_array(plant.true_params()))
         publish_if_subscribed(self._pub_twist, lambda: self._twist(stamp, x_true))
         self._published_at = time.monotonic()
         self._fresh_command = False

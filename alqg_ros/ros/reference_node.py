@@ -72,7 +72,7 @@ class ReferenceNode(Node):
         self.create_subscription(conversions.Clock, topic('clock'), self._on_clock, qos('clock'))
         self.create_subscription(conversions.TwistStamped, topic('cmd_vel'), self._on_cmd_vel,
                                  qos('cmd_vel'))
-        self._write = conversions.SetpointWriter()
+        self._encode = conversions.SetpointEncoder()
         self._lookahead = int(self._values['lookahead'])
         self._last_clock: Optional[int] = None
         self._published = -1  # the last step whose set-point was sent
@@ -110,7 +110,7 @@ class ReferenceNode(Node):
     def _publish(self, k: int) -> None:
         """Publish the set-point of step ``k``."""
         r = self.setpoint(k)
-        self._pub.publish(self._write(step_stamp_ns(k, self._dt), r))
+        self._pub.publish(self._encode(step_stamp_ns(k, self._dt), r))
         self.counters['published'] += 1
 
     def _on_clock(self, msg: conversions.Clock) -> None:
