@@ -162,3 +162,23 @@ def test_unknown_encodings_and_types_are_clear_errors():
     with pytest.raises(cdr.MalformedMessage, match='expected serialised bytes'):
         cdr.read_joint_state('text')
     assert issubclass(cdr.MalformedMessage, ShapeError)
+
+
+@given(joint_states())
+@settings(max_examples=200, deadline=None)
+def test_encoder_bytes_deserialise_to_the_same_message(msg):
+    from rclpy.serialization import deserialize_message
+    encode = cdr.JointStateEncoder(tuple(msg.name), msg.header.frame_id)
+    stamp_ns = msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec
+    data = encode(stamp_ns, tuple(msg.position), tuple(msg.velocity), tuple(msg.effort))
+    assert deserialize_message(data, JointState) == msg
+    assert cdr.read_joint_state(data) == cdr.read_joint_state(serialize_message(msg))
+
+
+@given(st.lists(st.floats(allow_nan=False), max_size=6))
+@settings(max_examples=100, deadline=None)
+def test_array_encoder_bytes_deserialise_to_the_same_message(values):
+    from rclpy.serialization import deserialize_message
+    data = cdr.encode_float64_multi_array(tuple(values))
+    assert deserialize_message(data, Float64MultiArray) == Float64MultiArray(data=values)
+    assert list(cdr.read_float64_multi_array(data)) == values
