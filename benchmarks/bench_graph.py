@@ -5,7 +5,9 @@ Prints, all measured in the same run on the same machine (figures on a shared ma
 noisy: compare the ratios of one run):
 
 1. bare rclpy ping-pong (one Float64MultiArray each way) in one process and across two
-   processes, for the chosen executor;
+   processes, for the chosen executor and for SingleThreadedExecutor, and once more with
+   serialised bytes both ways (raw subscriptions, ``publish(bytes)``), as the graph's per-step
+   topics now travel;
 2. lockstep steps/s of the graph (plant, controller, reference) in one process and with each
    node in its own process, for scenarios with and without adaptation (the adapted ones
    re-solve two Riccati equations per step), without and with the entry script's monitor;
@@ -50,6 +52,7 @@ from alqg_ros.ros.qos import data_qos  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.node import Node  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 
@@ -58,29 +61,32 @@ from std_msgs.msg import Float64MultiArray  # noqa: E402
 # --------------------------------------------------------------------------------------------
 
 class _Pong(Node):
-    """Echo every ping."""
+    """Echo every ping (as messages, or as serialised bytes with ``raw``)."""
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, raw: bool = False, **kwargs) -> None:
         """Create the echo."""
         super().__init__('pong', **kwargs)
         self._pub = self.create_publisher(Float64MultiArray, 'bench/pong', data_qos())
-        self.create_subscription(Float64MultiArray, 'bench/ping', self._pub.publish, data_qos())
+        self.create_subscription(Float64MultiArray, 'bench/ping', self._pub.publish, data_qos(),
+                                 raw=raw)
 
 
 class _Ping(Node):
     """Send a ping when the previous pong came back."""
 
-    def __init__(self, count: int, **kwargs) -> None:
+    def __init__(self, count: int, raw: bool = False, **kwargs) -> None:
         """Create the endpoints."""
         super().__init__('ping', **kwargs)
         self.count = count
         self.done = 0
         self.pub = self.create_publisher(Float64MultiArray, 'bench/ping', data_qos())
         self.sub = self.create_subscription(Float64MultiArray, 'bench/pong', self._on_pong,
-                                            data_qos())
+                                            data_qos(), raw=raw)
         self.msg = Float64MultiArray(data=[1.0, 2.0])
+        if raw:
+            self.msg = serialize_message(self.msg)
 
-    def _on_pong(self, msg: Float64MultiArray) -> None:
+    def _on_pong(self, msg: object) -> None:
         """Count a round trip and send the next ping."""
         self.done += 1
         self.last_pong = time.perf_counter()
@@ -98,8 +104,8 @@ def _spin_until(executor, condition, timeout: float) -> bool:
     return True
 
 
-def ping_pong(count: int, executor_kind: str, multi_process: bool) -> float:
-    """Return round trips per second of a ping-pong."""
+def ping_pong(count: int, executor_kind: str, multi_process: bool, raw: bool = False) -> float:
+    """Return round trips per second of a ping-pong (``raw``: serialised bytes both ways)."""
     domain = reserve_domain_id()
     context = Context()
     rclpy.init(context=context, domain_id=domain)
@@ -107,16 +113,16 @@ def ping_pong(count: int, executor_kind: str, multi_process: bool) -> float:
     child = None
     nodes = []
     try:
-        ping = _Ping(count, context=context)
+        ping = _Ping(count, raw, context=context)
         nodes.append(ping)
         executor.add_node(ping)
         if multi_process:
             env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
                        PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get('PYTHONPATH', '')]))
-            child = subprocess.Popen([sys.executable, __file__, '--pong', executor_kind],
-                                     env=env)
+            child = subprocess.Popen([sys.executable, __file__, '--pong', executor_kind]
+                                     + (['--raw'] if raw else []), env=env)
         else:
-            pong = _Pong(context=context)
+            pong = _Pong(raw, context=context)
             nodes.append(pong)
             executor.add_node(pong)
         ready = _spin_until(executor, lambda: ping.pub.get_subscription_count() >= 1
@@ -145,13 +151,13 @@ def _spin_until_fast(executor, node, condition, timeout: float) -> None:
                        poll_period=0.01)
 
 
-def _pong_main(executor_kind: str) -> int:
+def _pong_main(executor_kind: str, raw: bool) -> int:
     """Run the pong side of a multi-process ping-pong."""
     import signal
     context = Context()
     rclpy.init(context=context, domain_id=int(os.environ['ROS_DOMAIN_ID']))
     executor = make_executor(context, executor_kind)
-    node = _Pong(context=context)
+    node = _Pong(raw, context=context)
     executor.add_node(node)
     stop = {'flag': False}
     signal.signal(signal.SIGTERM, lambda *a: stop.update(flag=True))
@@ -326,6 +332,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     """Run the benchmark and print its figures."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--pong', default=None, help=argparse.SUPPRESS)
+    parser.add_argument('--raw', action='store_true', help=argparse.SUPPRESS)
     parser.add_argument('--executor', choices=('events', 'single'), default='events')
     parser.add_argument('--duration', type=float, default=2.0,
                         help='simulated s of each lockstep run (default 2)')
@@ -336,7 +343,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                         help='short runs (0.5 s lockstep, 2 s realtime, 2000 round trips)')
     args = parser.parse_args(argv)
     if args.pong:
-        return _pong_main(args.pong)
+        return _pong_main(args.pong, args.raw)
     if args.quick:
         args.duration, args.realtime_duration, args.round_trips = 0.5, 2.0, 2000
     print(f'machine: {_machine()}')
@@ -347,6 +354,11 @@ def main(argv: Optional[List[str]] = None) -> int:
         two = ping_pong(args.round_trips, kind, True)
         print(f'ping-pong {kind:6s}: in-process {one:8.0f} round trips/s, '
               f'multi-process {two:8.0f} round trips/s')
+    # the graph publishes bytes and reads raw subscriptions on its per-step topics
+    one = ping_pong(args.round_trips, args.executor, False, raw=True)
+    two = ping_pong(args.round_trips, args.executor, True, raw=True)
+    print(f'ping-pong {args.executor:6s} raw bytes: in-process {one:8.0f} round trips/s, '
+          f'multi-process {two:8.0f} round trips/s')
     for name in ('known', 'adapted'):
         print(f'offline core (run_offline, no ROS) {name:8s}: '
               f'{offline_steps_per_second(name, args.duration):7.0f} steps/s')
