@@ -124,9 +124,12 @@ def test_controller_alone_reproduces_the_core_and_survives_bad_input(graph):
     for msg in bad:
         msg.header.stamp = conversions.stamp_from_ns(stamp)
         probe.pub['joint_states'].publish(msg)
+    # bytes that are no JointState at all: truncated CDR, and an unknown encapsulation
+    probe.pub['joint_states'].publish(b'\x00\x01\x00\x00\xff\xff\xff')
+    probe.pub['joint_states'].publish(b'garbage!')
     bad_ref = conversions.joint_state_message(stamp, [math.nan, 1.0], ())
     probe.pub['reference'].publish(bad_ref)
-    assert graph.spin_until(lambda: ctl.counters['rejected_measurements'] == 5
+    assert graph.spin_until(lambda: ctl.counters['rejected_measurements'] == 7
                             and ctl.counters['rejected_references'] == 1)
     assert len(probe.received['command']) == 20
     # a stale measurement (already processed step) is dropped
@@ -144,7 +147,7 @@ def test_controller_alone_reproduces_the_core_and_survives_bad_input(graph):
     diag = [m for m in probe.received['params']
             if conversions.diagnostic_values(m, STATUS_NAME).get('step') == '20'][-1]
     values = conversions.diagnostic_values(diag, STATUS_NAME)
-    assert values['rejected_measurements'] == '5'
+    assert values['rejected_measurements'] == '7'
     assert values['rejected_references'] == '1'
     assert values['stale_measurements'] == '1'
     assert conversions.diagnostic_level(diag.status[0]) == conversions.LEVEL_WARN
@@ -241,7 +244,8 @@ def test_plant_alone_lockstep_bad_commands_and_watchdog(graph):
 
     for data in ([math.nan, 0.0], [1.0], [0.0, math.inf], [1e7, 0.0], []):
         probe.pub['command'].publish(conversions.Float64MultiArray(data=data))
-    assert graph.spin_until(lambda: plant.counters['commands_rejected'] == 5)
+    probe.pub['command'].publish(b'\x00\x01\x00\x00\x05')  # not a Float64MultiArray
+    assert graph.spin_until(lambda: plant.counters['commands_rejected'] == 6)
     assert len(probe.received['joint_states']) == 2 or plant.counters['commands_missed'] > 0
 
     # watchdog: no command for lockstep_timeout -> 0 V applied for that step, logged once
