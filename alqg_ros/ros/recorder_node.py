@@ -21,11 +21,13 @@ take). With ``message_info:=true`` ``publish_time`` is the publisher's source ti
 executor callback per message (then ``message_info:=true`` needs ``executor:=single``:
 rclpy 7.1's EventsExecutor cannot deliver message info to a callback; docs/bags.md).
 
-By default the bag is written by a helper process (``offload_writer``) so that the callbacks
-only queue bytes. SIGINT and SIGTERM (to the recorder or its whole process group) drain the
-subscriptions and finish the bag (last chunk, summary, indexes, ``metadata.yaml``) before the
-process exits with status 0; a write error (disk full, unwritable directory) is logged and the
-process exits with status 1.
+By default the bag is written by a helper process (``offload_writer``) so that the recorder
+only packs bytes, and the recorder executable and its helper run at niceness +10 (``nice``):
+the recorder is never on the lockstep loop's critical path, so it uses the CPU time the graph
+leaves idle (its keep_all readers hold what arrives meanwhile). SIGINT and SIGTERM (to the
+recorder or its whole process group) drain the subscriptions and finish the bag (last chunk,
+summary, indexes, ``metadata.yaml``) before the process exits with status 0; a write error
+(disk full, unwritable directory) is logged and the process exits with status 1.
 """
 
 import importlib
