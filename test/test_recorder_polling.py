@@ -1,6 +1,8 @@
 """The recorder's batch takes: no callback per message, message info with any executor."""
 
+import os
 from pathlib import Path
+import signal
 
 from alqg_ros.core.errors import ParameterError
 from alqg_ros.ros.recorder_node import RecorderNode
@@ -10,7 +12,7 @@ import rclpy
 from rclpy.duration import Duration
 from rclpy.parameter import Parameter
 from ros_helpers import ros_graph
-from test_recorder import publish_steps, publishers_for
+from test_recorder import publish_steps, publishers_for, recorder_process
 
 
 TOPICS = ['/alqg/command', '/alqg/joint_states', '/alqg/params', '/clock']
@@ -92,3 +94,41 @@ def test_bad_polling_options_are_refused(tmp_path, options, match):
     with ros_graph('single') as graph:
         with pytest.raises(ParameterError, match=match):
             RecorderNode(str(tmp_path), 'bad', context=graph.context, **options)
+
+
+def niceness(pid):
+    """Return the niceness of process ``pid`` (its main thread), from /proc."""
+    with open(f'/proc/{pid}/stat') as stat:
+        return int(stat.read().rsplit(')', 1)[1].split()[16])
+
+
+def helper_of(pid):
+    """Return the pids of the children of ``pid`` (the writer helper among them)."""
+    children = []
+    for tid in os.listdir(f'/proc/{pid}/task'):
+        with open(f'/proc/{pid}/task/{tid}/children') as listing:
+            children += [int(c) for c in listing.read().split()]
+    return children
+
+
+@pytest.mark.skipif(not os.path.isdir('/proc/self/task'), reason='needs Linux /proc')
+@pytest.mark.parametrize('nice', [None, 0])
+def test_recorder_process_and_writer_helper_run_at_lower_priority(tmp_path, nice):
+    """The executable adds ``nice`` (default 10) to itself and its helper; 0 leaves both."""
+    expected = niceness(os.getpid()) + (10 if nice is None else nice)
+    params = () if nice is None else (f'nice:={nice}',)
+    with ros_graph('single') as graph:
+        proc = recorder_process(graph.domain_id, tmp_path, 'prio', *params)
+        try:
+            def lowered():
+                if proc.poll() is not None:
+                    return True
+                threads = os.listdir(f'/proc/{proc.pid}/task')
+                helpers = [p for p in helper_of(proc.pid) if niceness(p) == expected]
+                return bool(helpers) and all(
+                    os.getpriority(os.PRIO_PROCESS, int(t)) == expected for t in threads)
+            assert graph.spin_until(lowered, 30.0) and proc.poll() is None
+        finally:
+            proc.send_signal(signal.SIGINT)
+            out, err = proc.communicate(timeout=30)
+    assert proc.returncode == 0, err
