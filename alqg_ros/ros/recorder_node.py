@@ -605,7 +605,7 @@ class RecorderNode(Node):
         write = self.writer.write
         taken = 0
         try:
-            for topic, sub in self._recorded.items():
+            for topic, sub in list(self._recorded.items()):  # discovery may add topics
                 if sub is None:
                     continue
                 handle, cls = sub.handle, sub.msg_type
