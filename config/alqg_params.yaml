@@ -44,6 +44,9 @@
     # [plant] publish /clock every this many steps (10: a 100 Hz sim clock at dt = 1 ms; the
     # reference needs lookahead >= clock_period); an integer in [1, 1000000]
     clock_period: 10
+    # [plant] publish the body twist every this many steps (10: 100 Hz at dt = 1 ms); an integer in
+    # [1, 1000000]
+    twist_period: 10
     # [plant] publish the plant status on /diagnostics every this many steps; an integer in [1,
     # 1000000000]
     diagnostics_period: 100

@@ -206,10 +206,10 @@ def _plant_ready(probe):
     return probe.pub['command'].get_subscription_count() >= 1
 
 
-def test_plant_publishes_the_clock_every_clock_period_steps(graph):
+def test_plant_publishes_clock_and_twist_every_period_steps(graph):
     probe = graph.add(Probe(context=graph.context))
     plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
-        {'duration': 0.0, 'lockstep_timeout': 5.0, 'clock_period': 4})))
+        {'duration': 0.0, 'lockstep_timeout': 5.0, 'clock_period': 4, 'twist_period': 3})))
     assert graph.spin_until(lambda: plant.started)
     for k in range(9):
         assert graph.spin_until(lambda: len(probe.received['joint_states']) == k + 1)
@@ -218,6 +218,9 @@ def test_plant_publishes_the_clock_every_clock_period_steps(graph):
     assert graph.spin_until(lambda: len(probe.received['clock']) == 3)
     assert [conversions.ns_from_stamp(m.clock) for m in probe.received['clock']] == [
         step_stamp_ns(k, DT) for k in (0, 4, 8)]
+    assert graph.spin_until(lambda: len(probe.received['body_twist']) == 4)
+    assert [conversions.ns_from_stamp(m.header.stamp) for m in probe.received['body_twist']] \
+        == [step_stamp_ns(k, DT) for k in (0, 3, 6, 9)]
     assert plant.counters['commands_applied'] == 9
 
 

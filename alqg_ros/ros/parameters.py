@@ -236,6 +236,9 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     ParamSpec('clock_period', 'integer', 10,
               'publish /clock every this many steps (10: a 100 Hz sim clock at dt = 1 ms; '
               'the reference needs lookahead >= clock_period)', 1, 10 ** 6),
+    ParamSpec('twist_period', 'integer', 10,
+              'publish the body twist every this many steps (10: 100 Hz at dt = 1 ms)',
+              1, 10 ** 6),
     ParamSpec('diagnostics_period', 'integer', 100,
               'publish the plant status on /diagnostics every this many steps', 1, 10 ** 9,
               dynamic=True),

@@ -6,9 +6,10 @@ wheel rates, effort = torques, position = integrated wheel angles; first, so tha
 starts at once), ``/clock`` (``t_k``, every ``clock_period`` steps: a 100 Hz sim clock by
 default, as gazebo_ros publishes its clock at a ``publish_rate`` below the physics rate), the
 ground truth (``alqg/ground_truth/joint_states`` then
-``alqg/ground_truth/params``) and the body twist, all stamped ``t_k = k dt_ns``. The ground
-truth and the twist are evaluation outputs that nothing in the loop reads: they are built and
-published only while someone subscribes
+``alqg/ground_truth/params``) and the body twist (every ``twist_period`` steps, 100 Hz by
+default, as diff_drive_controller publishes odometry at a ``publish_rate`` of 50 Hz), all
+stamped ``t_k = k dt_ns``. The ground truth and the twist are evaluation outputs that nothing
+in the loop reads: they are built and published only while someone subscribes
 (:func:`alqg_ros.ros.node_common.publish_if_subscribed`). It then applies the command
 ``alqg/command`` ``[u_r, u_l]`` over ``[t_k, t_k+1]`` (``Plant.step``), exactly as
 :func:`alqg_ros.core.simulation.run_offline` does (``measure -> publish -> on command: step``).
@@ -206,7 +207,8 @@ class PlantNode(Node):
                               lambda: self._encode_truth(stamp, x_true, self._angles))
         publish_if_subscribed(self._pub_truth_params,
                               lambda: conversions.encode_array(plant.true_params()))
-        publish_if_subscribed(self._pub_twist, lambda: self._twist(stamp, x_true))
+        if k % self._values['twist_period'] == 0:
+            publish_if_subscribed(self._pub_twist, lambda: self._twist(stamp, x_true))
         self._published_at = time.monotonic()
         self._fresh_command = False
         self._waiting = True
