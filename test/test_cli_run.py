@@ -167,15 +167,23 @@ def test_signal_stops_every_child_cleanly(tmp_path, sig):
     assert _processes_mentioning(marker) == []
 
 
-def test_record_writes_one_bag_per_scenario_and_a_report_equal_to_the_run(tmp_path):
+@pytest.mark.parametrize('where', [[], ['--recorder-process']])
+def test_record_writes_one_bag_per_scenario_and_a_report_equal_to_the_run(tmp_path, where):
     pytest.importorskip('alqg_ros.ros.recorder_node')
     pytest.importorskip('alqg_ros.cli.report')
+    from alqg_ros.bag.reader import read_metadata
     bags, out = tmp_path / 'bags', tmp_path / 'out'
     result = _alqg('--scenario', 'adapted,known', '--duration', '0.1', '--record', str(bags),
-                   '--out', str(out), '--no-plots')
+                   '--out', str(out), '--no-plots', *where)
     assert result.returncode == 0, result.stderr[-3000:]
     for name in ('adapted', 'known'):
-        assert (bags / name / 'metadata.yaml').is_file()
+        counts = {t['topic_metadata']['name']: t['message_count']
+                  for t in read_metadata(str(bags / name))['topics_with_message_count']}
+        # every step's measurement, truth, command and estimates; the 100 Hz twist
+        for topic in ('/alqg/joint_states', '/alqg/ground_truth/joint_states',
+                      '/alqg/command', '/alqg/state_estimate', '/alqg/param_estimates'):
+            assert counts[topic] == 100, (name, topic)
+        assert counts['/alqg/body_twist'] == 10
     run_metrics = json.loads((out / 'metrics.json').read_text())
     report_metrics = json.loads((out / 'report' / 'metrics.json').read_text())
     assert set(run_metrics) == set(report_metrics) == {'adapted', 'known'}
