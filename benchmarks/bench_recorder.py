@@ -11,7 +11,7 @@ noise hits all of them alike, and prints steps per second; the summary gives the
 range) of each mode and the cost of recording against the same graph without a recorder
 (target: at most 20 %). Every bag is checked against what was published.
 
-Modes (default ``ip-none,ip-record,mp-none,mp-record,none,inprocess-offload``):
+Modes (default ``ip-none,ip-record,mp-none,mp-local,mp-record,none,inprocess-offload``):
 
 - ``ip-none``: plant, controller and reference in this process on one EventsExecutor with
   ``alqg run``'s :class:`~alqg_ros.ros.graph_monitor.GraphMonitor` (the graph of ``alqg run
@@ -19,9 +19,10 @@ Modes (default ``ip-none,ip-record,mp-none,mp-record,none,inprocess-offload``):
   ``alqg run --in-process --record`` builds it (writer helper process, batch takes);
 - ``mp-none``: the multi-process graph as ``alqg run`` starts it (each node its own process,
   the commands of :func:`alqg_ros.cli.run.node_command`, the monitor in this process), no
-  recorder; ``mp-record``: the same plus the ``recorder`` process started as ``alqg run
-  --record`` starts it. Steps per second come from the plant's own log (first step to last
-  command);
+  recorder; ``mp-local``: the same plus a :class:`RecorderNode` beside the monitor, as ``alqg
+  run --record`` runs it; ``mp-record``: the ``recorder`` process instead, as ``alqg run
+  --record --recorder-process`` starts it. Steps per second come from the plant's own log
+  (first step to last command);
 - ``none``, ``inprocess-offload``, ``inprocess``: the bare in-process graph (no monitor), without
   and with a recorder in its executor (writer helper / inline writer). The nodes skip the
   messages nobody subscribes to, so here the recorder's cost includes building and publishing
@@ -53,7 +54,7 @@ from alqg_ros.ros.domain import release_domain_id, reserve_domain_id
 from alqg_ros.ros.node_common import make_executor
 from alqg_ros.ros.parameters import scenario_parameters
 from alqg_ros.ros.plant_node import PlantNode
-from alqg_ros.ros.recorder_node import RecorderNode
+from alqg_ros.ros.recorder_node import drain, RecorderNode
 from alqg_ros.ros.reference_node import ReferenceNode
 import rclpy
 from rclpy.context import Context
@@ -301,7 +302,7 @@ UPSTREAM_TOPICS = ('/alqg/command', '/alqg/state_estimate', '/alqg/param_estimat
                    '/alqg/params', '/alqg/reference')
 
 
-def run_multiprocess(scenario, record: bool, out_dir: str, bag_name: str = 'run',
+def run_multiprocess(scenario, record: Optional[str], out_dir: str, bag_name: str = 'run',
                      timeout: float = 300.0) -> Dict[str, object]:
     """
     Run ``scenario`` through the multi-process lockstep graph, as ``alqg run`` starts it.
@@ -318,8 +319,9 @@ def run_multiprocess(scenario, record: bool, out_dir: str, bag_name: str = 'run'
     ----------
     scenario : alqg_ros.core.scenario.Scenario
         What to run.
-    record : bool
-        Start the recorder process.
+    record : {None, 'local', 'process'}
+        No recorder; a :class:`RecorderNode` beside the monitor in this process (``alqg run
+        --record``); or the ``recorder`` process (``alqg run --record --recorder-process``).
     out_dir : str
         Where the params file, the node logs and the bag go.
     bag_name : str
@@ -339,8 +341,8 @@ def run_multiprocess(scenario, record: bool, out_dir: str, bag_name: str = 'run'
     from alqg_ros.ros.parameters import write_params_file
     domain = reserve_domain_id()
     generated, _ = effective_parameters(scenario, 'lockstep', None)
-    generated['plant']['expected_subscribers'] = 2 + int(record)
-    generated['plant']['expected_truth_subscribers'] = 1 + int(record)
+    generated['plant']['expected_subscribers'] = 2 + int(bool(record))
+    generated['plant']['expected_truth_subscribers'] = 1 + int(bool(record))
     generated['plant']['exit_when_done'] = True
     run_dir = tempfile.mkdtemp(prefix=f'{bag_name}_', dir=out_dir)
     params = write_params_file(generated, os.path.join(run_dir, 'params.yaml'))
@@ -365,11 +367,16 @@ def run_multiprocess(scenario, record: bool, out_dir: str, bag_name: str = 'run'
     executor = make_executor(context, 'events')
     monitor = GraphMonitor(scenario.dt, context=context)
     executor.add_node(monitor)
+    recorder = None
     result: Dict[str, object] = {'bag': None, 'recorder_rc': None}
     try:
+        if record == 'local':
+            recorder = RecorderNode(output_dir=out_dir, bag_name=bag_name, message_info=False,
+                                    context=context)
+            executor.add_node(recorder)
         start('reference', [params])
         start('controller', [params])
-        if record:
+        if record == 'process':
             start('recorder', [], ['-p', f'output_dir:={out_dir}', '-p', f'bag_name:={bag_name}'])
         deadline = time.monotonic() + timeout
 
@@ -402,12 +409,19 @@ def run_multiprocess(scenario, record: bool, out_dir: str, bag_name: str = 'run'
             if child is not None and child.poll() is None:
                 child.send_signal(signal.SIGINT)
                 child.wait(timeout=60)
-        if record:
+        if record == 'process':
             result['recorder_rc'] = children['recorder'].returncode
             result['recorder_log'] = log_tail('recorder')
+        if recorder is not None:
+            drain(executor, recorder, idle_rounds=10)
+            recorder.close()
+            result['recorder_rc'] = 0
+        if record:
             result['bag'] = os.path.join(out_dir, bag_name)
         return result
     finally:
+        if recorder is not None:
+            recorder.destroy_node()
         for child in children.values():
             if child.poll() is None:
                 child.kill()
@@ -456,7 +470,8 @@ LABELS = {
     'tap': 'in-process graph + publishers tapped (background thread)',
     'tap-sync': 'in-process graph + publishers tapped (inline)',
     'mp-none': "multi-process graph with alqg run's monitor (alqg run)",
-    'mp-record': 'the same + recorder process (alqg run --record)',
+    'mp-local': 'the same + recorder beside the monitor (alqg run --record)',
+    'mp-record': 'the same + recorder process (alqg run --record --recorder-process)',
 }
 
 
@@ -502,7 +517,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('--scenario', default='known')
     parser.add_argument('--duration', type=float, default=2.0, help='seconds of sim time')
     parser.add_argument('--repeats', type=int, default=3)
-    parser.add_argument('--modes', default='ip-none,ip-record,mp-none,mp-record,none,'
+    parser.add_argument('--modes', default='ip-none,ip-record,mp-none,mp-local,mp-record,none,'
                         'inprocess-offload',
                         help=f'comma-separated, of {",".join(LABELS)}')
     args = parser.parse_args(argv)
@@ -519,7 +534,8 @@ def main(argv: Optional[List[str]] = None) -> int:
             for mode in modes:
                 name = f'{mode}_{rep}'
                 if mode.startswith('mp-'):
-                    result = run_multiprocess(scenario, mode == 'mp-record', tmp, bag_name=name)
+                    record = {'mp-local': 'local', 'mp-record': 'process'}.get(mode)
+                    result = run_multiprocess(scenario, record, tmp, bag_name=name)
                 elif mode.startswith('ip-'):
                     record = {'ip-record': 'inprocess-offload', 'ip-tap': 'tap-offload'}
                     result = run_graph(scenario, record.get(mode), tmp, bag_name=name,
