@@ -10,7 +10,8 @@ noisy: compare the ratios of one run):
    topics now travel;
 2. lockstep steps/s of the graph (plant, controller, reference) in one process and with each
    node in its own process, for scenarios with and without adaptation (the adapted ones
-   re-solve two Riccati equations per step), without and with the entry script's monitor;
+   re-solve two Riccati equations per step), without and with the entry script's monitor:
+   the median (min-max) of ``--repeats`` interleaved runs;
 3. realtime at 1 kHz over ``--realtime-duration`` s (multi-process): the share of late commands
    (no new command by the next tick, so the old one is held), missed ones, and the p50/p99 of
    the command latency (publish of step k -> arrival of its command at the plant).
@@ -29,6 +30,7 @@ import os
 from pathlib import Path
 import platform
 import re
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -339,6 +341,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('--realtime-duration', type=float, default=10.0,
                         help='s of the 1 kHz realtime run (default 10)')
     parser.add_argument('--round-trips', type=int, default=5000)
+    parser.add_argument('--repeats', type=int, default=3,
+                        help='interleaved repetitions of each lockstep run (default 3)')
     parser.add_argument('--quick', action='store_true',
                         help='short runs (0.5 s lockstep, 2 s realtime, 2000 round trips)')
     args = parser.parse_args(argv)
@@ -346,6 +350,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         return _pong_main(args.pong, args.raw)
     if args.quick:
         args.duration, args.realtime_duration, args.round_trips = 0.5, 2.0, 2000
+        args.repeats = 1
     print(f'machine: {_machine()}')
     print(f'executor: {args.executor}; lockstep runs of {args.duration:g} s '
           f'({step_count(args.duration, 0.001)} steps)')
@@ -362,18 +367,26 @@ def main(argv: Optional[List[str]] = None) -> int:
     for name in ('known', 'adapted'):
         print(f'offline core (run_offline, no ROS) {name:8s}: '
               f'{offline_steps_per_second(name, args.duration):7.0f} steps/s')
-    for name in ('known', 'adapted'):
-        for monitor in (False, True):
-            result = lockstep_in_process(name, args.duration, args.executor, monitor)
-            print(f'lockstep in-process    {name:8s} monitor={str(monitor):5s}: '
-                  f'{result["steps_per_s"]:7.0f} steps/s')
-        for monitor in (False, True):
-            result = graph_processes(name, args.duration, 'lockstep', monitor)
+    # lockstep: the configurations interleaved, --repeats times; median (min-max) of each
+    configs = [(name, where, monitor) for name in ('known', 'adapted')
+               for where in ('in-process', 'multi-process') for monitor in (False, True)]
+    rates: Dict[tuple, List[float]] = {config: [] for config in configs}
+    for _ in range(args.repeats):
+        for config in configs:
+            name, where, monitor = config
+            if where == 'in-process':
+                result = lockstep_in_process(name, args.duration, args.executor, monitor)
+            else:
+                result = graph_processes(name, args.duration, 'lockstep', monitor)
             if 'error' in result:
-                print(f'lockstep multi-process {name}: failed: {result["error"]}')
+                print(f'lockstep {where} {name}: failed: {result["error"]}')
                 continue
-            print(f'lockstep multi-process {name:8s} monitor={str(monitor):5s}: '
-                  f'{result["steps_per_s"]:7.0f} steps/s')
+            rates[config].append(result['steps_per_s'])
+    for (name, where, monitor), values in rates.items():
+        if values:
+            print(f'lockstep {where:13s} {name:8s} monitor={str(monitor):5s}: '
+                  f'{statistics.median(values):7.0f} steps/s (median of {len(values)}, '
+                  f'{min(values):.0f}-{max(values):.0f})')
     for name in ('known', 'adapted'):
         result = graph_processes(name, args.realtime_duration, 'realtime')
         if 'error' in result:
