@@ -194,3 +194,27 @@ def test_record_writes_one_bag_per_scenario_and_a_report_equal_to_the_run(tmp_pa
             else:
                 assert report_metrics[name][key] == pytest.approx(value, rel=1e-12,
                                                                   abs=1e-12), (name, key)
+
+
+def test_a_monitor_that_misses_a_message_fails_the_run_naming_what_is_missing(
+        tmp_path, monkeypatch, capfd):
+    """The plant finished; one command never reached the monitor: a clear error, no hang."""
+    from alqg_ros.cli.main import main
+    from alqg_ros.ros.graph_monitor import GraphMonitor
+
+    original = GraphMonitor._unstamped
+    seen = {'u': 0}
+
+    def drop_third_command(self, name, anchor, queue, data):
+        if name == 'u':
+            seen['u'] += 1
+            if seen['u'] == 3:
+                return
+        original(self, name, anchor, queue, data)
+
+    monkeypatch.setattr(GraphMonitor, '_unstamped', drop_third_command)
+    code = main(['run', '--scenario', 'known', '--duration', '0.02', '--in-process',
+                 '--out', str(tmp_path / 'out'), '--no-plots', '--timeout', '60'])
+    err = capfd.readouterr().err
+    assert code == 1, err
+    assert 'the plant ran all 20 steps but the monitor misses 1 of u' in err

@@ -494,15 +494,29 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
                 print(f'{scenario.name}: {done}/{n_steps} steps', file=stream, flush=True)
             if plant is not None and plant.failed:
                 raise RunFailed(f'node plant: {plant.failed}')
+            plant_done = plant.done if plant is not None else any(
+                c.name == 'plant' and c.poll() == 0 for c in children)
             if realtime:
-                plant_done = plant.done if plant is not None else any(
-                    c.name == 'plant' and c.poll() == 0 for c in children)
                 return plant_done and monitor.is_complete_for_hold(n_steps) and (
                     _settled(monitor))
-            return monitor.is_complete(n_steps)
+            if monitor.is_complete(n_steps):
+                return True
+            if plant_done and _settled(monitor, quiet=_LOSS_QUIET_S):
+                # the plant ran every step but the monitor stopped short: say what is missing
+                # now instead of waiting for the deadline
+                lost.update(monitor.missing_steps(n_steps))
+                return True
+            return False
 
+        lost: Dict[str, int] = {}
         _wait(executor, monitor, progress, deadline, children, stop_flag, 'running',
               ignore=('plant',) if not args.in_process else ())
+        if lost:
+            raise RunFailed(
+                f'the plant ran all {n_steps} steps but the monitor misses '
+                + ', '.join(f'{count} of {name}' for name, count in sorted(lost.items()))
+                + f' after {_LOSS_QUIET_S:g} s without new messages (a reader that falls more '
+                'than the topics\' depth of 1000 samples behind loses the oldest)')
         # from the monitor's receive times: the 20 ms polling of _wait does not enter
         elapsed = ((monitor.last_message_time or time.monotonic())
                    - (started['t'] or time.monotonic()))
@@ -556,6 +570,10 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
             rclpy.shutdown(context=context)
         if failures:
             print('alqg run: ' + '; '.join(failures), file=stream)
+
+
+#: Seconds without a new message after the plant finished before missing steps are reported.
+_LOSS_QUIET_S = 5.0
 
 
 def _settled(monitor: Any, quiet: float = 0.2) -> bool:

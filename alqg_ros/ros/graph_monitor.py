@@ -186,7 +186,28 @@ class GraphMonitor(Node):
             True when the record can be built.
 
         """
+        if any(len(s) < n_steps for s in self.series.values()):
+            return False  # cheap, and the usual answer while the run goes on
         return all(all(k in s for k in range(n_steps)) for s in self.series.values())
+
+    def missing_steps(self, n_steps: int) -> Dict[str, int]:
+        """
+        Return, for every series that lacks some of steps ``0 .. n_steps-1``, how many.
+
+        Parameters
+        ----------
+        n_steps : int
+            Steps of the run.
+
+        Returns
+        -------
+        dict
+            Series name -> number of missing steps (complete series are left out).
+
+        """
+        missing = {name: sum(1 for k in range(n_steps) if k not in s)
+                   for name, s in self.series.items()}
+        return {name: count for name, count in missing.items() if count}
 
     def build_record(self, n_steps: int, meta: Optional[Dict[str, object]] = None,
                      hold: bool = False) -> RunRecord:
