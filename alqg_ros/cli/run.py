@@ -516,7 +516,7 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
                 f'the plant ran all {n_steps} steps but the monitor misses '
                 + ', '.join(f'{count} of {name}' for name, count in sorted(lost.items()))
                 + f' after {_LOSS_QUIET_S:g} s without new messages (a reader that falls more '
-                'than the topics\' depth of 1000 samples behind loses the oldest)')
+                "than the topics' depth of 1000 samples behind loses the oldest)")
         # from the monitor's receive times: the 20 ms polling of _wait does not enter
         elapsed = ((monitor.last_message_time or time.monotonic())
                    - (started['t'] or time.monotonic()))
