@@ -374,7 +374,7 @@ def _wait(executor: Any, node: Any, condition: Any, deadline: float,
 
 def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
                  out_dir: Path, stop_flag: Dict[str, Any],
-                 stream: Any = sys.stderr) -> Tuple[Any, Dict[str, Any]]:
+                 stream: Any = None) -> Tuple[Any, Dict[str, Any]]:
     """
     Run one scenario through the graph and return its record.
 
@@ -390,8 +390,8 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
         Directory of this scenario's outputs (params file, run info).
     stop_flag : dict
         Set ``stop_flag['signal']`` to stop (from a signal handler).
-    stream : file
-        Where progress and child output go.
+    stream : file, optional
+        Where progress and child output go (default: ``sys.stderr`` at the time of the call).
 
     Returns
     -------
@@ -413,6 +413,8 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
 
     from alqg_ros.core.timebase import step_count
     from alqg_ros.ros.graph_monitor import GraphMonitor
+
+    stream = sys.stderr if stream is None else stream
     from alqg_ros.ros.node_common import make_executor, spin_until_stopped
     from alqg_ros.ros.parameters import write_params_file
     from alqg_ros.ros.qos import topic
