@@ -85,6 +85,13 @@
     # [controller] measured torques larger than this (N m) are rejected as absurd; a double in
     # (0.0, 1000000000000.0]
     max_torque: 10000.0
+    # [controller] realtime: a measurement more than this many steps ahead of the last one is
+    # rejected as out of sequence (lockstep accepts only the next step); an integer in [1,
+    # 1000000000]
+    max_step_jump: 100
+    # [controller] wall-clock s without an in-sequence measurement after which an
+    # out-of-sequence one (t = 0: a restarted plant) starts a new run; a double in (0.0, 3600.0]
+    restart_holdoff: 0.5
     # [reference] square_wave (the paper) or cmd_vel (wheel rates from a body velocity); one of
     # square_wave, cmd_vel
     source: square_wave

@@ -202,17 +202,16 @@ def test_a_monitor_that_misses_a_message_fails_the_run_naming_what_is_missing(
     from alqg_ros.cli.main import main
     from alqg_ros.ros.graph_monitor import GraphMonitor
 
-    original = GraphMonitor._unstamped
+    original = GraphMonitor._on_applied
     seen = {'u': 0}
 
-    def drop_third_command(self, name, anchor, queue, data):
-        if name == 'u':
-            seen['u'] += 1
-            if seen['u'] == 3:
-                return
-        original(self, name, anchor, queue, data)
+    def drop_third_command(self, data):
+        seen['u'] += 1
+        if seen['u'] == 3:
+            return
+        original(self, data)
 
-    monkeypatch.setattr(GraphMonitor, '_unstamped', drop_third_command)
+    monkeypatch.setattr(GraphMonitor, '_on_applied', drop_third_command)
     code = main(['run', '--scenario', 'known', '--duration', '0.02', '--in-process',
                  '--out', str(tmp_path / 'out'), '--no-plots', '--timeout', '60'])
     err = capfd.readouterr().err

@@ -18,12 +18,13 @@ other series must cover them, otherwise :class:`BagFormatError` names the series
 smallest stamp increment of the state estimates.
 """
 
+from array import array
 import os
 from typing import Dict, List, Optional, Sequence, Tuple
 
 from alqg_ros.bag.errors import BagFormatError, MissingTopicsError
 from alqg_ros.bag.recovery import find_storage_file
-from alqg_ros.core.run_record import RunRecord, RunRecordBuilder
+from alqg_ros.core.run_record import RunRecord
 from alqg_ros.core.timebase import NANOSECONDS_PER_SECOND, step_from_stamp_ns, step_time
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -33,6 +34,9 @@ import yaml
 
 #: Joint order of the state vectors.
 JOINT_NAMES = ('right_wheel_joint', 'left_wheel_joint')
+
+#: The plant's applied commands (stamped), read for ``u`` when the bag has them.
+APPLIED_COMMAND_TOPIC = 'applied_command'
 
 #: RunRecord series -> topic (relative to the namespace) it is read from.
 SERIES_TOPICS = {
@@ -137,6 +141,15 @@ def _setpoint(msg, topic: str) -> np.ndarray:
     return np.array(list(msg.velocity), dtype=np.float64)
 
 
+def _applied(msg, topic: str) -> np.ndarray:
+    names = tuple(msg.name)
+    if names and names != JOINT_NAMES:
+        raise BagFormatError(f'{topic}: joint names must be {list(JOINT_NAMES)}, got {names}')
+    if len(msg.effort) != 2:
+        raise BagFormatError(f'{topic}: expected 2 efforts (V), got {len(msg.effort)}')
+    return np.array(list(msg.effort), dtype=np.float64)
+
+
 def _array(msg, width: int, topic: str) -> np.ndarray:
     if len(msg.data) != width:
         raise BagFormatError(f'{topic}: expected {width} values, got {len(msg.data)}')
@@ -151,10 +164,54 @@ def _infer_dt_ns(stamps: Sequence[int], topic: str) -> int:
     return int(steps.min())
 
 
+class _Series:
+    """Samples of one series in arrival order, kept compact (no message objects)."""
+
+    def __init__(self, width: int) -> None:
+        self.width = width
+        self.steps = array('q')
+        self.values = array('d')
+
+    def add(self, k: int, values: np.ndarray) -> None:
+        self.steps.append(k)
+        self.values.extend(values)
+
+    def by_step(self) -> Tuple[np.ndarray, np.ndarray, int]:
+        """Return sorted unique steps, their first values, and how many repeats were left out."""
+        steps = np.frombuffer(self.steps, dtype=np.int64) if len(self.steps) else np.zeros(
+            0, np.int64)
+        values = np.frombuffer(self.values, dtype=np.float64).reshape(-1, self.width) if len(
+            self.values) else np.zeros((0, self.width))
+        unique, first = np.unique(steps, return_index=True)
+        return unique, values[first], int(steps.size - unique.size)
+
+
+def _decoders():
+    factory = DecoderFactory()
+    cache: Dict[int, object] = {}
+
+    def decode(schema, data: bytes):
+        decoder = cache.get(schema.id)
+        if decoder is None:
+            decoder = cache[schema.id] = factory.decoder_for('cdr', schema)
+        return decoder(data)
+
+    return decode
+
+
 def read_run_record(bag: str, namespace: str = '/alqg', dt: Optional[float] = None,
                     name: Optional[str] = None) -> RunRecord:
     """
     Rebuild the run recorded in ``bag``.
+
+    The file is read once, message by message; each message is converted at once into a few
+    floats (no message objects are kept), so memory grows with the number of steps times the
+    series' widths only. A message that cannot be decoded or has the wrong shape (injected on
+    a recorded topic) is left out and counted in ``meta['rejected_messages']``; a second
+    message for a step already seen is left out too (the first is kept) and counted in
+    ``meta['repeated_samples']``. ``u`` is what the plant applied (``applied_command``);
+    bags without that topic (recorded before it existed) pair ``command`` by order with
+    ``state_estimate`` as before.
 
     Parameters
     ----------
@@ -179,66 +236,95 @@ def read_run_record(bag: str, namespace: str = '/alqg', dt: Optional[float] = No
     MissingTopicsError
         If topics needed for the record are absent (all of them are named).
     BagFormatError
-        If a series has gaps, or a message has the wrong shape.
+        If a series has gaps.
 
     """
     topics = required_topics(namespace)
     available = bag_topics(bag)
+    applied = topics['u'].rsplit('/', 1)[0] + '/' + APPLIED_COMMAND_TOPIC
+    if applied in available:
+        topics['u'] = applied
     missing = sorted(t for t in topics.values() if t not in available)
     if missing:
         raise MissingTopicsError(f'bag {bag!r} lacks topics needed for a report: '
                                  f'{", ".join(missing)}')
     info = read_metadata(bag) or {}
     custom = info.get('custom_data') or {}
-    by_topic: Dict[str, List] = {t: [] for t in topics.values()}
-    with open(find_storage_file(bag), 'rb') as stream:
-        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        for _, channel, _, decoded in reader.iter_decoded_messages(
-                topics=list(topics.values()), log_time_order=False):
-            by_topic[channel.topic].append(decoded)
-
     dt_source = 'argument'
     if dt is None and 'alqg.dt' in custom:
         dt, dt_source = float(custom['alqg.dt']), 'custom_data'
+    widths = {'x_true': 4, 'y': 4, 'x_hat': 4, 'r': 2, 'u': 2, 'theta_hat': 3,
+              'theta_true': 3}
+    series = {key: _Series(width) for key, width in widths.items()}
+    stamps: Dict[str, array] = {key: array('q') for key in widths}
+    by_topic = {t: key for key, t in topics.items()}
+    ordered_u = topics['u'] != applied
+    converters = {'x_true': _state, 'y': _state, 'x_hat': _state, 'r': _setpoint,
+                  'u': (lambda m, t: _array(m, 2, t)) if ordered_u else _applied,
+                  'theta_hat': lambda m, t: _array(m, 3, t),
+                  'theta_true': lambda m, t: _array(m, 3, t)}
+    unstamped = {'theta_hat', 'theta_true'} | ({'u'} if ordered_u else set())
+    counts: Dict[str, int] = dict.fromkeys(topics.values(), 0)
+    rejected: Dict[str, int] = {}
+    decode = _decoders()
+    with open(find_storage_file(bag), 'rb') as stream:
+        reader = make_reader(stream)
+        for schema, channel, message in reader.iter_messages(
+                topics=list(topics.values()), log_time_order=False):
+            topic = channel.topic
+            key = by_topic[topic]
+            counts[topic] += 1
+            try:
+                msg = decode(schema, message.data)
+                values = converters[key](msg, topic)
+                stamp = None if key in unstamped else _ns(msg.header.stamp)
+            except Exception:  # noqa: B902 - any undecodable or misshaped message is left out
+                rejected[topic] = rejected.get(topic, 0) + 1
+                continue
+            if stamp is None:
+                series[key].values.extend(values)
+            else:
+                stamps[key].append(stamp)
+                series[key].add(-1, values)
     if dt is None:
-        stamps = [_ns(m.header.stamp) for m in by_topic[topics['x_hat']]]
-        dt = _infer_dt_ns(stamps, topics['x_hat']) / NANOSECONDS_PER_SECOND
+        dt = _infer_dt_ns(list(stamps['x_hat']), topics['x_hat']) / NANOSECONDS_PER_SECOND
         dt_source = 'stamps'
-    series: Dict[str, Dict[int, np.ndarray]] = {key: {} for key in topics}
+    for key in widths:
+        if key not in unstamped:
+            series[key].steps = array('q', (step_from_stamp_ns(s, dt) for s in stamps[key]))
+    anchors = {'theta_true': 'x_true', 'theta_hat': 'x_hat', 'u': 'x_hat'}
+    for key in unstamped:
+        anchor = series[anchors[key]].steps
+        count = min(len(anchor), len(series[key].values) // widths[key])
+        series[key].steps = array('q', anchor[:count])
+        del series[key].values[count * widths[key]:]
 
-    def stamped(key: str, convert) -> List[int]:
-        order = []
-        for msg in by_topic[topics[key]]:
-            k = step_from_stamp_ns(_ns(msg.header.stamp), dt)
-            series[key][k] = convert(msg, topics[key])
-            order.append(k)
-        return order
-
-    truth_steps = stamped('x_true', _state)
-    stamped('y', _state)
-    estimate_steps = stamped('x_hat', _state)
-    stamped('r', _setpoint)
-    for key, anchor, width in (('u', estimate_steps, 2), ('theta_hat', estimate_steps, 3),
-                               ('theta_true', truth_steps, 3)):
-        for k, msg in zip(anchor, by_topic[topics[key]]):
-            series[key][k] = _array(msg, width, topics[key])
-
-    n_steps = 0
-    while n_steps in series['x_hat']:
-        n_steps += 1
+    dense, repeated = {}, {}
+    for key, samples in series.items():
+        dense[key] = samples.by_step()
+        if dense[key][2]:
+            repeated[topics[key]] = dense[key][2]
+    estimate_steps = dense['x_hat'][0]
+    mismatch = np.flatnonzero(estimate_steps != np.arange(estimate_steps.size))
+    n_steps = int(mismatch[0]) if mismatch.size else int(estimate_steps.size)
     if n_steps == 0:
         raise BagFormatError(f'bag {bag!r}: {topics["x_hat"]} has no message for step 0')
-    gaps = []
-    for key, values in series.items():
-        absent = [k for k in range(n_steps) if k not in values]
-        if absent:
-            gaps.append(f'{topics[key]} ({key}) lacks {len(absent)} of steps 0..{n_steps - 1}, '
-                        f'first {absent[:5]}')
+    gaps, arrays = [], {}
+    for key, (steps, values, _) in dense.items():
+        inside = (steps >= 0) & (steps < n_steps)
+        have = np.zeros(n_steps, dtype=bool)
+        have[steps[inside]] = True
+        if not have.all():
+            absent = np.flatnonzero(~have)
+            gaps.append(f'{topics[key]} ({key}) lacks {absent.size} of steps 0..{n_steps - 1}, '
+                        f'first {absent[:5].tolist()}')
+            continue
+        out = np.empty((n_steps, widths[key]))
+        out[steps[inside]] = values[inside]
+        arrays[key] = out
     if gaps:
         raise BagFormatError(f'bag {bag!r} is incomplete: ' + '; '.join(gaps))
-    builder = RunRecordBuilder(dt, capacity=n_steps)
-    for k in range(n_steps):
-        builder.append(step_time(k, dt), **{key: series[key][k] for key in series})
+    t = np.array([step_time(k, dt) for k in range(n_steps)])
     bag_dir = bag if os.path.isdir(bag) else os.path.dirname(bag)
     meta = {
         'source': 'bag',
@@ -248,10 +334,13 @@ def read_run_record(bag: str, namespace: str = '/alqg', dt: Optional[float] = No
         'n_steps': n_steps,
         'dt': dt,
         'dt_source': dt_source,
-        'message_counts': {t: len(v) for t, v in by_topic.items()},
+        'message_counts': counts,
+        'rejected_messages': rejected,
+        'repeated_samples': repeated,
+        'command_source': 'applied' if not ordered_u else 'command, paired by order',
         'custom_data': dict(custom),
     }
-    return builder.build(meta=meta)
+    return RunRecord(dt=dt, t=t, meta=meta, **arrays)
 
 
 def read_run_records(bags: Sequence[str], namespace: str = '/alqg') -> Tuple[Dict[str, RunRecord],

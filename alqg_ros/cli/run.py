@@ -62,7 +62,9 @@ NODE_MODULES = {
 
 #: Topics published by the controller and the reference that the monitor (and the recorder)
 #: must be subscribed to before the plant starts, so that step 0 is recorded.
-_UPSTREAM_TOPICS = ('command', 'state_estimate', 'param_estimates', 'params', 'reference')
+_UPSTREAM_TOPICS = ('state_estimate', 'param_estimates', 'params', 'reference')
+#: Recorded by the recorder only (the monitor reads the plant's applied_command instead).
+_RECORDED_UPSTREAM_TOPICS = ('command',)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -449,7 +451,9 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
                             'process_model': 'in-process' if args.in_process else 'multi-process',
                             'params_files': [str(p) for p in params_files]}
     try:
-        monitor = GraphMonitor(dt, context=context)
+        # realtime: the controller skips steps, so a series may jump ahead (not back)
+        monitor = GraphMonitor(dt, max_jump=10 ** 9 if args.mode == 'realtime' else 1,
+                               context=context)
         nodes.append(monitor)
         executor.add_node(monitor)
         deadline = time.monotonic() + timeout
@@ -473,10 +477,11 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
                     files = []
                 children.append(Child(name, node_command(name, files, extra), env, stream))
             needed = 1 + int(recording)
-            upstream = [f'/{topic(key)}' for key in _UPSTREAM_TOPICS]
+            upstream = [(f'/{topic(key)}', needed) for key in _UPSTREAM_TOPICS] + [
+                (f'/{topic(key)}', 1) for key in _RECORDED_UPSTREAM_TOPICS if recording]
             _wait(executor, monitor,
-                  lambda: all(monitor.count_subscribers(t) >= needed
-                              and monitor.count_publishers(t) >= 1 for t in upstream),
+                  lambda: all(monitor.count_subscribers(t) >= n
+                              and monitor.count_publishers(t) >= 1 for t, n in upstream),
                   deadline, children, stop_flag, 'waiting for the controller and reference')
             children.append(Child('plant', node_command('plant', params_files), env, stream))
         print(f'{scenario.name}: {args.mode} run of {n_steps} steps on ROS domain '

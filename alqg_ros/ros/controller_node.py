@@ -20,28 +20,35 @@ fallback was needed, or for one simulated second after an input was rejected; ER
 Riccati equation failed (the last good gains are kept).
 
 Bad input (wrong length, NaN, inf, absurd magnitudes, wrong joint names) is rejected, counted,
-logged (throttled) and never reaches the core. A measurement older than the last one processed
-is dropped as stale; a measurement at ``t = 0`` restarts the controller (a new run), and a
-controller started in the middle of a run initialises itself from the first measurement it
-receives, so a restarted controller takes over.
+logged (throttled) and never reaches the core. Only the next step's measurement is accepted
+(in realtime: up to ``max_step_jump`` steps ahead, :mod:`alqg_ros.ros.stamp_sequence`); a
+repeated, older or far-ahead stamp (forged, or a stamp 0 in the middle of a run) is rejected
+and counted (``stale_measurements``, ``out_of_sequence_measurements``). A restarted plant
+(``t = 0``) starts a new run once the old one has gone quiet: no in-sequence measurement for
+``restart_holdoff`` s while no step waits for its set-point. A controller started in the
+middle of a run initialises itself from the first measurement it receives, so a restarted
+controller takes over.
 
 Runtime changes of ``adapter.gamma``, ``adapter.lower`` and ``adapter.upper`` rebuild the
 adapter (the estimates are kept); inconsistent values are refused with the core's reason.
 """
 
 import sys
+import time
 from typing import Any, Dict, List, Optional, Tuple
 
 from alqg_ros.core.controller import AdaptiveLqgController, ControllerStep
 from alqg_ros.core.errors import AlqgError, ParameterError
 from alqg_ros.core.model import PARAM_NAMES
-from alqg_ros.core.timebase import step_count, step_from_stamp_ns
+from alqg_ros.core.timebase import period_ns, step_count, step_from_stamp_ns
 from alqg_ros.ros import conversions
 from alqg_ros.ros.node_common import publish_if_subscribed, run_node, ThrottledLog
 from alqg_ros.ros.parameters import (adapter_config, controller_config,
                                      CONTROLLER_PARAMETERS, declare_node_parameters)
 from alqg_ros.ros.qos import data_qos, qos, topic
+from alqg_ros.ros.stamp_sequence import IN_SEQUENCE, STALE, stamp_verdict
 import numpy as np
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 
@@ -116,10 +123,17 @@ class ControllerNode(Node):
         self._references: Dict[int, np.ndarray] = {}
         self._last_stamp: Optional[int] = None
         self._last_reject_k: Optional[int] = None
+        self._dt_ns = period_ns(self._dt)
+        self._last_accepted: Optional[int] = None   # stamp of the last in-sequence measurement
+        self._in_sequence_at = time.monotonic()
+        self._candidate: Optional[Tuple[int, np.ndarray]] = None  # newest out-of-sequence one
+        self._rejoin = False
         self.counters: Dict[str, int] = {
             'steps': 0, 'rejected_measurements': 0, 'rejected_references': 0,
-            'stale_measurements': 0, 'riccati_fallbacks': 0, 'riccati_failures': 0,
+            'stale_measurements': 0, 'out_of_sequence_measurements': 0,
+            'riccati_fallbacks': 0, 'riccati_failures': 0,
             'bound_hits': 0, 'restarts': 0, 'skipped_measurements': 0, 'step_errors': 0}
+        self.create_timer(0.05, self._check_restart, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.last_step: Optional[ControllerStep] = None
         self._last_level: Optional[int] = None
 
@@ -159,19 +173,41 @@ class ControllerNode(Node):
         except AlqgError as error:
             self._reject('rejected_measurements', None, error)
             return
-        if stamp == 0 and self._last_stamp is not None:
-            # a new run (plant restarted): start again
-            self.counters['restarts'] += 1
-            self.get_logger().info('measurement at t = 0: a new run, restarting')
-            self._last_stamp = None
-            self._measurements.clear()
-        if self._last_stamp is not None and stamp <= self._last_stamp:
-            self.counters['stale_measurements'] += 1
-            self._log.warn('stale', f'measurement at {stamp} ns is not newer than '
-                                    f'{self._last_stamp} ns: dropped')
+        verdict = stamp_verdict(stamp, self._last_accepted, self._dt_ns,
+                                self._values['max_step_jump'] if self._realtime else 1)
+        if verdict != IN_SEQUENCE:
+            key = 'stale_measurements' if verdict == STALE else 'out_of_sequence_measurements'
+            self.counters[key] += 1
+            self._last_reject_k = self._controller.k
+            self._log.warn(key, f'measurement at {stamp} ns out of sequence ({verdict}; last '
+                                f'{self._last_accepted} ns): rejected')
+            self._candidate = (stamp, y)
+            self._check_restart()
             return
+        self._accept(stamp, y)
+
+    def _accept(self, stamp: int, y: np.ndarray) -> None:
+        """Store an in-sequence measurement and run the steps that can run."""
+        self._last_accepted = stamp
+        self._in_sequence_at = time.monotonic()
+        self._candidate = None
         self._measurements[stamp] = y
         self._try_steps()
+
+    def _check_restart(self) -> None:
+        """Start a new run from a rejected measurement once the old run has gone quiet."""
+        if (self._candidate is None or self._measurements
+                or time.monotonic() - self._in_sequence_at < self._values['restart_holdoff']):
+            return
+        stamp, y = self._candidate
+        self.counters['restarts'] += 1
+        self.get_logger().info(
+            f'no measurement in sequence for {self._values["restart_holdoff"]} s: a new run '
+            f'from the measurement at {stamp} ns')
+        self._last_stamp = None
+        self._last_accepted = None
+        self._rejoin = True
+        self._accept(stamp, y)
 
     def _on_reference(self, data: bytes) -> None:
         """Store a set-point (serialised JointState) by stamp and run a waiting step."""
@@ -247,7 +283,8 @@ class ControllerNode(Node):
         """One core step, then publish estimate, command, estimates and diagnostics."""
         controller = self._controller
         try:
-            if stamp == 0 or not controller.initialised:
+            if stamp == 0 or not controller.initialised or self._rejoin:
+                self._rejoin = False
                 controller.reset(y)
                 if stamp != 0:
                     self.get_logger().info(

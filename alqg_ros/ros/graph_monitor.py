@@ -1,21 +1,30 @@
 """
 The monitor: a node that rebuilds the run's arrays (a :class:`RunRecord`) from the topics.
 
-Stamped series are keyed by their step ``k`` (recovered from the stamp); an unstamped array is
-paired with the stamped message its publisher sends in the same callback (command and
-parameter estimates with the state estimate; true parameters with the ground-truth joint
-states), the i-th with the i-th. The record is complete when steps ``0 .. N-1`` of every
-series have arrived.
+Stamped series are keyed by their step ``k`` (recovered from the stamp); the command ``u`` is
+what the plant applied (``alqg/applied_command``, stamped), never what arrived on
+``alqg/command``, where anyone can publish; an unstamped array is paired with the stamped
+message its publisher sends in the same callback (parameter estimates with the state
+estimate; true parameters with the ground-truth joint states), the i-th with the i-th. The
+record is complete when steps ``0 .. N-1`` of every series have arrived. A stamped sample is
+kept only if it is in sequence (:func:`alqg_ros.ros.stamp_sequence.stamp_verdict`: the next
+step of its series, or up to ``max_jump`` steps ahead), so a forged stamp (repeated, older,
+far ahead) never replaces a genuine sample; such samples are counted in ``rejected``. A jump
+ahead is held back and kept only when the next sample of the series follows it (a genuine
+writer's samples arrive in order: a lost sample leaves a gap that the next one confirms, a
+single forged stamp is not followed by its successor).
 """
 
 import time
-from typing import Any, Dict, List, Optional
+from typing import Any, Dict, List, Optional, Tuple
 
 from alqg_ros.core.errors import AlqgError, ShapeError
 from alqg_ros.core.run_record import RunRecord, RunRecordBuilder
-from alqg_ros.core.timebase import step_from_stamp_ns, step_time
+from alqg_ros.core.timebase import period_ns, step_from_stamp_ns, step_time
 from alqg_ros.ros import conversions
+from alqg_ros.ros.applied_command import applied_command_from_cdr
 from alqg_ros.ros.qos import qos, topic
+from alqg_ros.ros.stamp_sequence import AHEAD, IN_SEQUENCE, stamp_verdict
 import numpy as np
 from rclpy.node import Node
 
@@ -30,19 +39,26 @@ class GraphMonitor(Node):
         Control period in s.
     node_name : str
         Node name (default ``alqg_monitor``).
+    max_jump : int
+        Largest advance in steps of a series' stamps that is accepted (1 in lockstep, where
+        every series has every step; more in realtime, where the controller skips steps).
     **kwargs
         Passed to :class:`rclpy.node.Node`.
 
     """
 
-    def __init__(self, dt: float, node_name: str = 'alqg_monitor', **kwargs: Any) -> None:
+    def __init__(self, dt: float, node_name: str = 'alqg_monitor', max_jump: int = 1,
+                 **kwargs: Any) -> None:
         """Create the subscriptions."""
         super().__init__(node_name, **kwargs)
         self._dt = float(dt)
+        self._dt_ns = period_ns(self._dt)
+        self._max_jump = int(max_jump)
+        self._last_stamp: Dict[str, int] = {}
+        self._held: Dict[str, Tuple[int, np.ndarray]] = {}
         self.series: Dict[str, Dict[int, np.ndarray]] = {
             name: {} for name in ('y', 'x_true', 'x_hat', 'r', 'u', 'theta_hat', 'theta_true')}
-        self._pending = {'estimate': [], 'u': [], 'theta_hat': [], 'truth': [],
-                         'theta_true': []}
+        self._pending = {'estimate': [], 'theta_hat': [], 'truth': [], 'theta_true': []}
         self.rejected = 0
         #: ``time.monotonic()`` when the first and the newest stamped state arrived.
         self.first_message_time: Optional[float] = None
@@ -59,8 +75,7 @@ class GraphMonitor(Node):
         raw(conversions.Float64MultiArray, 'ground_truth_params',
             lambda m: self._unstamped('theta_true', 'truth', 'theta_true', m))
         raw(conversions.JointState, 'state_estimate', self._on_estimate)
-        raw(conversions.Float64MultiArray, 'command',
-            lambda m: self._unstamped('u', 'estimate', 'u', m))
+        raw(conversions.JointState, 'applied_command', self._on_applied)
         raw(conversions.Float64MultiArray, 'param_estimates',
             lambda m: self._unstamped('theta_hat', 'estimate', 'theta_hat', m))
         raw(conversions.JointState, 'reference', self._on_reference)
@@ -69,8 +84,8 @@ class GraphMonitor(Node):
         self.create_subscription(conversions.DiagnosticArray, topic('diagnostics'),
                                  self.diagnostics.append, qos('diagnostics'))
         self.subscribed_topics = [topic(key) for key in (
-            'joint_states', 'ground_truth', 'ground_truth_params', 'state_estimate', 'command',
-            'param_estimates', 'reference')]
+            'joint_states', 'ground_truth', 'ground_truth_params', 'state_estimate',
+            'applied_command', 'param_estimates', 'reference')]
 
     def _stamped(self, name: str, data: bytes) -> Optional[int]:
         """Store a state-like message (serialised JointState) under its step."""
@@ -79,8 +94,9 @@ class GraphMonitor(Node):
         except AlqgError:
             self.rejected += 1
             return None
-        k = step_from_stamp_ns(stamp, self._dt)
-        self.series[name][k] = x
+        k = self._store(name, stamp, x)
+        if k is None:
+            return None
         self.last_message_time = time.monotonic()
         if self.first_message_time is None:
             self.first_message_time = self.last_message_time
@@ -98,8 +114,37 @@ class GraphMonitor(Node):
         k = self._stamped('x_hat', msg)
         if k is not None:
             self._pending['estimate'].append(k)
-            self._pair('estimate', 'u')
             self._pair('estimate', 'theta_hat')
+
+    def _on_applied(self, data: bytes) -> None:
+        """Store the command the plant applied (serialised JointState) under its step."""
+        try:
+            stamp, u = applied_command_from_cdr(data)
+        except AlqgError:
+            self.rejected += 1
+            return
+        self._store('u', stamp, u)
+
+    def _store(self, name: str, stamp: int, value: np.ndarray) -> Optional[int]:
+        """Store an in-sequence sample of ``name``; return its step (None: held or dropped)."""
+        verdict = stamp_verdict(stamp, self._last_stamp.get(name), self._dt_ns, self._max_jump)
+        if verdict != IN_SEQUENCE:
+            held = self._held.get(name)
+            if verdict == AHEAD and held is not None and stamp_verdict(
+                    stamp, held[0], self._dt_ns, 1) == IN_SEQUENCE:
+                # the held jump is confirmed by its successor: samples were lost, not forged
+                self.rejected -= 1
+                self.series[name][step_from_stamp_ns(held[0], self._dt)] = held[1]
+            else:
+                self.rejected += 1
+                if verdict == AHEAD:
+                    self._held[name] = (stamp, value)
+                return None
+        self._held.pop(name, None)
+        self._last_stamp[name] = stamp
+        k = step_from_stamp_ns(stamp, self._dt)
+        self.series[name][k] = value
+        return k
 
     def _on_reference(self, data: bytes) -> None:
         """Store a set-point (serialised JointState) under its step."""
@@ -108,7 +153,7 @@ class GraphMonitor(Node):
         except AlqgError:
             self.rejected += 1
             return
-        self.series['r'][step_from_stamp_ns(stamp, self._dt)] = r
+        self._store('r', stamp, r)
 
     def _on_params(self, msg: conversions.DiagnosticArray) -> None:
         """Keep the newest controller diagnostics."""
@@ -116,9 +161,8 @@ class GraphMonitor(Node):
 
     def _unstamped(self, name: str, anchor: str, queue: str, data: bytes) -> None:
         """Queue an unstamped array (serialised) and pair it with its stamped companion."""
-        width = 2 if name == 'u' else 3
         try:
-            values = conversions.array_from_cdr(data, width, name)
+            values = conversions.array_from_cdr(data, 3, name)
         except AlqgError:
             self.rejected += 1
             return

@@ -307,6 +307,14 @@ CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     ParamSpec('max_torque', 'double', 1e4,
               'measured torques larger than this (N m) are rejected as absurd', 0.0, 1e12,
               low_open=True, dynamic=True),
+    ParamSpec('max_step_jump', 'integer', 100,
+              'realtime: a measurement more than this many steps ahead of the last one is '
+              'rejected as out of sequence (lockstep accepts only the next step)', 1, 10 ** 9,
+              dynamic=True),
+    ParamSpec('restart_holdoff', 'double', 0.5,
+              'wall-clock s without an in-sequence measurement after which an out-of-sequence '
+              'one (t = 0: a restarted plant) starts a new run', 0.0, 3600.0, low_open=True,
+              dynamic=True),
 ] + _robot_specs())
 
 #: Parameters of the reference node.

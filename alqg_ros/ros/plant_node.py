@@ -14,6 +14,12 @@ in the loop reads: they are built and published only while someone subscribes
 ``alqg/command`` ``[u_r, u_l]`` over ``[t_k, t_k+1]`` (``Plant.step``), exactly as
 :func:`alqg_ros.core.simulation.run_offline` does (``measure -> publish -> on command: step``).
 
+For every step it integrates, the plant publishes the voltages it applied
+(``alqg/applied_command``, a JointState stamped ``t_k`` with ``effort = [u_r, u_l]``:
+:mod:`alqg_ros.ros.applied_command`), so that an evaluation counts what the plant applied,
+never what arrived on ``alqg/command``. Commands are read from a keep_all queue
+(:func:`alqg_ros.ros.qos.command_queue_qos`): rejected ones never push a valid one out.
+
 Modes (parameter ``mode``):
 
 - ``lockstep``: the plant advances only when one command arrives after step ``k`` was
@@ -42,6 +48,7 @@ from alqg_ros.core.model import body_twist
 from alqg_ros.core.plant import Plant
 from alqg_ros.core.timebase import period_ns, step_count, step_stamp_ns
 from alqg_ros.ros import conversions
+from alqg_ros.ros.applied_command import AppliedCommandEncoder
 from alqg_ros.ros.node_common import publish_if_subscribed, run_node, ThrottledLog
 from alqg_ros.ros.parameters import declare_node_parameters, plant_config, PLANT_PARAMETERS
 from alqg_ros.ros.qos import qos, topic
@@ -99,13 +106,17 @@ class PlantNode(Node):
                                                 qos('body_twist'))
         self._pub_diag = self.create_publisher(conversions.DiagnosticArray, topic('diagnostics'),
                                                qos('diagnostics'))
-        # raw: the command is read from its CDR bytes (conversions.command_from_cdr)
+        self._pub_applied = self.create_publisher(
+            conversions.JointState, topic('applied_command'), qos('applied_command'))
+        # raw: the command is read from its CDR bytes (conversions.command_from_cdr); keep_all,
+        # so rejected commands never push a valid one out of the queue (qos.command_queue_qos)
         self._sub_command = self.create_subscription(
-            conversions.Float64MultiArray, topic('command'), self._on_command, qos('command'),
-            raw=True)
+            conversions.Float64MultiArray, topic('command_queue'), self._on_command,
+            qos('command_queue'), raw=True)
 
         self._encode_truth = conversions.StateEncoder()
         self._encode_joints = conversions.StateEncoder()
+        self._encode_applied = AppliedCommandEncoder()
         self._angles = np.zeros(2)
         self._started = False
         self._done = False
@@ -165,6 +176,7 @@ class PlantNode(Node):
         if truth_needed:
             ready = ready and min(self._pub_truth.get_subscription_count(),
                                   self._pub_truth_params.get_subscription_count(),
+                                  self._pub_applied.get_subscription_count(),
                                   self._pub_clock.get_subscription_count()) >= truth_needed
         if not ready:
             waited = time.monotonic() - self._created_at
@@ -224,6 +236,8 @@ class PlantNode(Node):
         """Integrate over one period with ``u`` held; finish or publish the next step."""
         plant = self._plant
         rates_before = plant.true_state[:2]
+        stamp = step_stamp_ns(plant.k, self._dt)
+        publish_if_subscribed(self._pub_applied, lambda: self._encode_applied(stamp, u))
         try:
             plant.step(u)
         except AlqgError as error:

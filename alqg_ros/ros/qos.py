@@ -74,6 +74,28 @@ def command_input_qos() -> QoSProfile:
     return data_qos(10)
 
 
+def command_queue_qos() -> QoSProfile:
+    """
+    Return the QoS of the plant's command subscription: reliable, volatile, keep_all.
+
+    Anyone on the domain can publish on ``alqg/command``. With a keep_last reader a flood of
+    commands the plant rejects would push the controller's valid command out of the queue
+    before the plant reads it (issue 13, point 6); a keep_all reader drops nothing, so the
+    valid command waits its turn behind the rejected ones. The DDS reader's resource limits
+    bound the queue: a reliable flooder is then held back by the middleware (no
+    acknowledgement), a best-effort one loses its own samples.
+
+    Returns
+    -------
+    rclpy.qos.QoSProfile
+        The profile.
+
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=DATA_DEPTH,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
 #: Topic names (relative, so a namespace or remap moves them), and their QoS.
 TOPICS = {
     'clock': ('/clock', latched_qos),
@@ -82,6 +104,8 @@ TOPICS = {
     'ground_truth_params': ('alqg/ground_truth/params', data_qos),
     'body_twist': ('alqg/body_twist', data_qos),
     'command': ('alqg/command', data_qos),
+    'command_queue': ('alqg/command', command_queue_qos),
+    'applied_command': ('alqg/applied_command', data_qos),
     'reference': ('alqg/reference', latched_qos),
     'cmd_vel': ('alqg/cmd_vel', command_input_qos),
     'state_estimate': ('alqg/state_estimate', data_qos),
