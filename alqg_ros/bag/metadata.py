@@ -12,6 +12,7 @@ the ones ``ros2 bag record`` writes; any YAML parser reads them.
 """
 
 from dataclasses import dataclass
+import os
 from typing import Dict, List, Optional, Sequence
 
 
@@ -245,10 +246,30 @@ class TopicInfo:
     serialization_format: str = 'cdr'
 
 
+#: ``ros_distro`` of a bag when ``ROS_DISTRO`` is not set: the distribution of the pinned wheels.
+DEFAULT_ROS_DISTRO = 'jazzy'
+
+
+def current_ros_distro() -> str:
+    """
+    Return the ROS distribution a bag records: ``ROS_DISTRO``, else :data:`DEFAULT_ROS_DISTRO`.
+
+    rosbag2 writes the ``ROS_DISTRO`` of the recording process. The PyPI wheels set no
+    environment, so without it the distribution of the pinned wheels (Jazzy) is written.
+
+    Returns
+    -------
+    str
+        The distribution name.
+
+    """
+    return os.environ.get('ROS_DISTRO', '').strip() or DEFAULT_ROS_DISTRO
+
+
 def bag_metadata(topics: Sequence[TopicInfo], relative_file: str, starting_time_ns: int,
                  duration_ns: int, compression_format: str = '', compression_mode: str = '',
                  custom_data: Optional[Dict[str, str]] = None,
-                 ros_distro: str = 'jazzy') -> Dict[str, object]:
+                 ros_distro: Optional[str] = None) -> Dict[str, object]:
     """
     Return the ``rosbag2_bagfile_information`` mapping of a single-file bag.
 
@@ -265,8 +286,8 @@ def bag_metadata(topics: Sequence[TopicInfo], relative_file: str, starting_time_
         storage, and rosbag2 records ``''`` for both in that case.
     custom_data : dict of str, optional
         Free key/value pairs (``~`` when empty, as rosbag2 writes it).
-    ros_distro : str
-        Distribution name.
+    ros_distro : str, optional
+        Distribution name (default: :func:`ros_distro`, i.e. ``ROS_DISTRO``).
 
     Returns
     -------
@@ -304,7 +325,7 @@ def bag_metadata(topics: Sequence[TopicInfo], relative_file: str, starting_time_
             'message_count': count,
         }],
         'custom_data': dict(custom_data) if custom_data else None,
-        'ros_distro': ros_distro,
+        'ros_distro': ros_distro if ros_distro is not None else current_ros_distro(),
     }
 
 

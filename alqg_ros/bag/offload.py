@@ -93,8 +93,13 @@ def _child(conn, results, output_dir: str, bag_name: str, options: dict,
                 while pos < end:
                     index, log_time, publish, sequence, size = _FRAME.unpack_from(body, pos)
                     pos += _FRAME.size
-                    writer.write(topics[index], bytes(body[pos:pos + size]), log_time, publish,
-                                 sequence)
+                    if not writer.write(topics[index], bytes(body[pos:pos + size]), log_time,
+                                        publish, sequence):
+                        topic = topics[index]
+                        count = writer.rejected[topic]
+                        if count == 1 or count % 1000 == 0:  # a flood must not fill the pipe
+                            results.send(('rejected', (topic, count,
+                                                       writer.rejection_reasons[topic])))
                     pos += size
             elif tag == _TOPIC:
                 topic, type_name, profiles, digest, text = pickle.loads(body)
@@ -110,6 +115,11 @@ def _child(conn, results, output_dir: str, bag_name: str, options: dict,
         writer.close()
     except BaseException as error:  # noqa: B902 - every failure must reach the parent
         kind = 'write_error' if isinstance(error, OSError) else 'error'
+        if writer is not None and not isinstance(error, OSError):
+            # an OSError left its note already (BagWriter._fail); anything else says here
+            # what failed, so the half bag is never mistaken for a complete one
+            writer.write_failed_note(f'recording {writer.path!r} failed in the writer '
+                                     f'process: {type(error).__name__}: {error}')
         try:
             results.send((kind, f'{type(error).__name__}: {error}'))
         except (OSError, EOFError):
@@ -156,6 +166,10 @@ class OffloadedBagWriter:
         self._counts: Dict[str, int] = {}
         self._closed = False
         self._info: Optional[dict] = None
+        #: Topic -> messages the writer process left out as malformed (as reported so far).
+        self.rejected: Dict[str, int] = {}
+        #: Topic -> why the first one was refused.
+        self.rejection_reasons: Dict[str, str] = {}
         # Callbacks and timers may run on different threads (rclpy's EventsExecutor has a timer
         # thread): every use of the buffer and the pipe holds this lock.
         self._lock = threading.RLock()
@@ -182,10 +196,14 @@ class OffloadedBagWriter:
         return self._process.pid
 
     def _check(self) -> None:
-        if self.failed is None and self._results.poll():
+        while self.failed is None and self._results.poll():
             kind, detail = self._results.recv()
             if kind in ('write_error', 'error'):
                 self.failed = detail
+            elif kind == 'rejected':
+                topic, count, reason = detail
+                self.rejected[topic] = count
+                self.rejection_reasons.setdefault(topic, reason)
         if self.failed is not None:
             raise BagWriteError(f'bag {self.path!r} failed in the writer process: {self.failed}')
         if self._closed:
@@ -360,10 +378,16 @@ class OffloadedBagWriter:
             self._send_batch()
             self._send(_CLOSE)
             self._closed = True
-            if not self._results.poll(timeout):
-                self._process.kill()
-                raise BagWriteError(f'bag writer process for {self.path!r} did not finish')
-            kind, detail = self._results.recv()
+            kind, detail = 'rejected', None
+            while kind == 'rejected':
+                if not self._results.poll(timeout):
+                    self._process.kill()
+                    raise BagWriteError(f'bag writer process for {self.path!r} did not finish')
+                kind, detail = self._results.recv()
+                if kind == 'rejected':
+                    topic, count, reason = detail
+                    self.rejected[topic] = count
+                    self.rejection_reasons.setdefault(topic, reason)
             self._process.join(10)
             self._conn.close()
             if kind != 'closed':

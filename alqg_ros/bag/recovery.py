@@ -15,7 +15,7 @@ from typing import Dict
 
 from alqg_ros.bag.errors import BagFormatError
 from alqg_ros.bag.metadata import QosProfile
-from alqg_ros.bag.writer import BagWriter
+from alqg_ros.bag.writer import BagWriter, storage_file_name
 from mcap.stream_reader import StreamReader
 
 
@@ -76,8 +76,10 @@ def recover(bag: str) -> Dict[str, object]:
         If the file does not start with an MCAP header.
 
     """
-    path = find_storage_file(bag)
-    bag_dir = os.path.dirname(os.path.abspath(path))
+    # absolute at once: BagWriter below builds its path from the directory, and a relative
+    # path would differ from it after the original was moved aside (issue 13, point 2)
+    path = os.path.abspath(find_storage_file(bag))
+    bag_dir = os.path.dirname(path)
     name = os.path.basename(path)[:-len('_0.mcap')] if path.endswith('_0.mcap') else (
         os.path.splitext(os.path.basename(path))[0])
     schemas, channels, messages = {}, {}, []
@@ -102,14 +104,17 @@ def recover(bag: str) -> Dict[str, object]:
             stop_reason = f'{type(error).__name__}: {error}'
     if not header_seen:
         raise BagFormatError(f'{path!r} does not start with an MCAP header ({stop_reason})')
+    if path != os.path.join(bag_dir, storage_file_name(os.path.basename(bag_dir))):
+        # checked before anything is moved, so a refused recovery leaves the bag as it was
+        raise BagFormatError(f'{path!r} is not named <bag>_0.mcap inside its bag directory')
     truncated = path + '.truncated'
     os.replace(path, truncated)
     metadata_path = os.path.join(bag_dir, 'metadata.yaml')
     if os.path.exists(metadata_path):
         os.replace(metadata_path, metadata_path + '.before-recover')
-    failed = os.path.join(bag_dir, 'FAILED')
-    if os.path.exists(failed):
-        os.remove(failed)
+    for note in ('FAILED', '.FAILED.reserved'):
+        if os.path.exists(os.path.join(bag_dir, note)):
+            os.remove(os.path.join(bag_dir, note))
     writer = BagWriter(os.path.dirname(bag_dir), os.path.basename(bag_dir), trim_padding=False,
                        flush_interval=0)
     if writer.path != path:

@@ -405,6 +405,8 @@ def _walk(ops: tuple, view, pos: int, size: int, unpack, type_name: str) -> int:
                 return size + 1
             count = unpack(view, pos)[0]
             pos += 4
+            if 4 * count > size - pos:
+                return size + 1  # every string takes its 4-byte length at least
             for _ in range(count):
                 pos = (pos + 3) & -4
                 if pos + 4 > size:
@@ -413,14 +415,20 @@ def _walk(ops: tuple, view, pos: int, size: int, unpack, type_name: str) -> int:
         elif kind == _MSG_FIXED:
             for _ in range(op[2]):
                 pos = _walk(op[1], view, pos, size, unpack, type_name)
+                if pos > size:
+                    return pos
         else:
             pos = (pos + 3) & -4
             if pos + 4 > size:
                 return size + 1
             count = unpack(view, pos)[0]
             pos += 4
+            if count > size - pos:
+                return size + 1  # every element takes a byte at least: a hostile length
             for _ in range(count):
                 pos = _walk(op[1], view, pos, size, unpack, type_name)
+                if pos > size:
+                    return pos  # checked per element: 2**32 - 1 elements are not walked
         if pos > size:
             return pos
     return pos

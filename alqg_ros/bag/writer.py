@@ -18,6 +18,15 @@ after its first message, so a SIGKILL loses at most the open chunk; :func:`recov
 the summary and ``metadata.yaml`` of such a file. Write errors (disk full, file size limit,
 unwritable directory) raise :class:`BagWriteError` naming the file; the bag directory then holds a
 ``FAILED`` note instead of ``metadata.yaml``.
+
+Malformed input (issue 13): a message whose bytes are not CDR of its topic's type (a peer that
+publishes garbage, a truncated payload) is *left out* and counted per topic
+(:attr:`BagWriter.rejected`, ``custom_data['alqg_ros.rejected_messages']`` in metadata.yaml);
+the recording goes on. It is not kept raw because every reader (rosbags, mcap_ros2, ``ros2 bag
+play``) would fail on it, and one such message would make the whole bag unreadable for them.
+Messages are written in the order given; :class:`BagWriter` keeps ``log_time`` from going
+backwards (a time earlier than the last one is raised to it and counted in
+:attr:`BagWriter.log_time_raised`), so the file is in log-time order as rosbag2 writes it.
 """
 
 from importlib.metadata import PackageNotFoundError, version
@@ -37,6 +46,8 @@ from mcap.writer import CompressionType, Writer
 #: Chunk compressions accepted by :class:`BagWriter`.
 COMPRESSIONS = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
                 'none': CompressionType.NONE}
+#: Bytes set aside at the start for the ``FAILED`` note, so that a full disk can still take it.
+NOTE_RESERVE_BYTES = 4096
 #: mcap's default chunk size in rosbag2 (``mcap::McapWriterOptions::chunkSize``), bytes.
 DEFAULT_CHUNK_SIZE = 768 * 1024
 
@@ -170,16 +181,28 @@ class BagWriter:
         self._chunk_opened: Optional[float] = None
         self._last_position = 0
         self._closed = False
+        self._last_log_time = 0
+        #: Topic -> number of messages left out because their bytes were not CDR of the type.
+        self.rejected: Dict[str, int] = {}
+        #: Topic -> why the first rejected message of the topic was refused.
+        self.rejection_reasons: Dict[str, str] = {}
+        #: Messages whose log time was raised to the previous one (kept in log-time order).
+        self.log_time_raised = 0
         self.failed: Optional[BaseException] = None
         try:
             os.makedirs(self.bag_dir, exist_ok=True)
-            for stale in (self.path, self.metadata_path, self._failed_path):
+            for stale in (self.path, self.metadata_path, self._failed_path,
+                          self._reserved_path):
                 if os.path.exists(stale):
                     if not overwrite:
                         raise FileExistsError(
                             f'{stale} exists; choose another bag_name or pass overwrite=True')
                     os.remove(stale)
             self._file = _FlushingFile(self.path, fsync)
+            # the space of the FAILED note, taken while there is space: a full disk may have
+            # none left when the note is needed (issue 13 point 8: the note was empty)
+            with open(self._reserved_path, 'wb') as reserve:
+                reserve.write(b'\n' * NOTE_RESERVE_BYTES)
         except OSError as error:
             raise BagWriteError(f'cannot create bag {self.bag_dir!r}: {error}') from error
         self._writer = Writer(self._file, chunk_size=chunk_size,
@@ -190,6 +213,10 @@ class BagWriter:
     @property
     def _failed_path(self) -> str:
         return os.path.join(self.bag_dir, 'FAILED')
+
+    @property
+    def _reserved_path(self) -> str:
+        return os.path.join(self.bag_dir, '.FAILED.reserved')
 
     # -- error handling --------------------------------------------------------------------
     def _guard(self, action):
@@ -207,13 +234,51 @@ class BagWriter:
         self.failed = error
         message = (f'writing {self.path!r} failed after {self._file.position} bytes: '
                    f'{error.strerror or error}')
+        self.write_failed_note(message)
         try:
-            with open(self._failed_path, 'w', encoding='utf-8') as note:
-                note.write(message + '\nThe bag is incomplete; alqg_ros.bag.recover() '
-                           'can rebuild what was written.\n')
+            self._file.close()  # nothing more can be written; do not hold the file open
         except OSError:
             pass
         raise BagWriteError(message) from error
+
+    def write_failed_note(self, message: str) -> bool:
+        """
+        Leave a ``FAILED`` note saying what failed, so the half bag is never taken as complete.
+
+        Parameters
+        ----------
+        message : str
+            What failed (file, operation, operating-system error).
+
+        Returns
+        -------
+        bool
+            Whether the note could be written (not on a full disk without space for it).
+
+        """
+        text = (message + '\nThe bag is incomplete; alqg_ros.bag.recover() can rebuild what '
+                'was written.\n').encode('utf-8')[:NOTE_RESERVE_BYTES]
+        try:
+            # overwrite the reserved blocks in place (no new space needed), then rename
+            with open(self._reserved_path, 'r+b') as note:
+                note.write(text)
+                note.truncate(len(text))
+            os.replace(self._reserved_path, self._failed_path)
+            return True
+        except OSError:
+            pass
+        try:
+            with open(self._failed_path, 'wb') as note:
+                note.write(text)
+            return True
+        except OSError:
+            # a full disk (or RLIMIT_FSIZE) may still take a note of one block: try it short
+            try:
+                with open(self._failed_path, 'w', encoding='utf-8') as note:
+                    note.write(message[:200] + '\n')
+                return True
+            except OSError:
+                return False
 
     # -- topics ----------------------------------------------------------------------------
     def add_topic(self, topic: str, type_name: str,
@@ -315,10 +380,16 @@ class BagWriter:
         sequence : int
             Publisher sequence number (0 if unknown).
 
+        Returns
+        -------
+        bool
+            True if written, False if the message was left out as malformed (counted in
+            :attr:`rejected`).
+
         Raises
         ------
         BagFormatError
-            If the topic is unknown or the data is not CDR of its type.
+            If the topic is unknown.
         BagWriteError
             If the file cannot be written.
 
@@ -328,8 +399,17 @@ class BagWriter:
             if info is None:
                 raise BagFormatError(f'topic {topic!r} is not registered; call add_topic first')
             if self._trim:
-                data = trim_cdr_padding(data, info.type, self._definitions)
+                try:
+                    data = trim_cdr_padding(data, info.type, self._definitions)
+                except BagFormatError as error:
+                    self.rejected[topic] = self.rejected.get(topic, 0) + 1
+                    self.rejection_reasons.setdefault(topic, str(error))
+                    return False
             log_time = int(log_time)
+            if log_time < self._last_log_time:
+                log_time = self._last_log_time
+                self.log_time_raised += 1
+            self._last_log_time = log_time
             publish = log_time if publish_time is None else int(publish_time)
             if self.failed is not None or self._closed:
                 self._guard(lambda: None)  # raises the right error
@@ -344,6 +424,7 @@ class BagWriter:
             if self._end_ns is None or log_time > self._end_ns:
                 self._end_ns = log_time
             self._after_write()
+            return True
 
     def _after_write(self) -> None:
         if self._file.position != self._last_position:  # a chunk was just written
@@ -399,8 +480,12 @@ class BagWriter:
         """
         start = self._start_ns or 0
         duration = (self._end_ns - start) if self._end_ns is not None else 0
+        custom = dict(self._custom_data)
+        if self.rejected:
+            custom['alqg_ros.rejected_messages'] = '; '.join(
+                f'{topic}={count}' for topic, count in sorted(self.rejected.items()))
         return bag_metadata(list(self._topics.values()), self.storage_file, start, duration,
-                            custom_data=self._custom_data)
+                            custom_data=custom)
 
     def set_custom_data(self, key: str, value: str) -> None:
         """
@@ -447,6 +532,8 @@ class BagWriter:
                     stream.write(metadata_yaml(info))
                     stream.flush()
                 os.replace(tmp, self.metadata_path)
+                if os.path.exists(self._reserved_path):
+                    os.remove(self._reserved_path)
             except OSError as error:
                 self.failed = error
                 raise BagWriteError(

@@ -8,7 +8,9 @@ per-scenario series, figures and ``metrics.json`` / ``metrics.md``; with several
 metrics table has one row per bag, side by side (the comparison table), and ``report.json``
 lists which bag gave which row. A bag that lacks a needed topic is refused with a message
 naming the missing topics; a bag without summary (recorder killed) is refused with a pointer
-to ``--recover``.
+to ``--recover``. Messages on the needed topics that cannot be decoded or have the wrong
+shape (injected by another publisher) are left out, counted in ``report.json``
+(``left_out``) and named on stderr; ``u`` comes from the plant's ``applied_command``.
 """
 
 import argparse
@@ -70,10 +72,14 @@ def write_report(bag_dirs: Sequence[str], out_dir: str, namespace: str = '/alqg'
         f'Metrics from bag {os.path.basename(os.path.normpath(bags[0]))} (alqg report)')
     summary = write_outputs(records, out_dir, plots=plots, title=title)
     provenance = {name: os.path.abspath(bag) for name, bag in zip(names, bags)}
-    write_json({'bags': provenance, 'metrics': summary.metrics},
+    left_out = {name: {'rejected_messages': records[name].meta.get('rejected_messages', {}),
+                       'repeated_samples': records[name].meta.get('repeated_samples', {}),
+                       'command_source': records[name].meta.get('command_source')}
+                for name in names}
+    write_json({'bags': provenance, 'metrics': summary.metrics, 'left_out': left_out},
                os.path.join(str(summary.out_dir), 'report.json'))
     return {'metrics': summary.metrics, 'bags': provenance, 'table': summary.table,
-            'out_dir': str(summary.out_dir)}
+            'out_dir': str(summary.out_dir), 'left_out': left_out}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -119,5 +125,11 @@ def run(args: argparse.Namespace) -> int:
         print(f'alqg report: {error}', file=sys.stderr)
         return 2
     print(result['table'], end='' if result['table'].endswith('\n') else '\n')
+    for name, counts in result['left_out'].items():
+        for kind in ('rejected_messages', 'repeated_samples'):
+            if counts[kind]:
+                print(f'alqg report: {name}: left out ({kind.replace("_", " ")}) '
+                      + ', '.join(f'{topic}: {n}' for topic, n in sorted(counts[kind].items())),
+                      file=sys.stderr)
     print(f'wrote {result["out_dir"]}/', file=sys.stderr)
     return 0

@@ -169,7 +169,10 @@ def child_environment(domain_id: int) -> Dict[str, str]:
     import alqg_ros
     env = dict(os.environ)
     package_parent = str(Path(alqg_ros.__file__).resolve().parents[1])
-    parts = [package_parent] + [p for p in env.get('PYTHONPATH', '').split(os.pathsep) if p]
+    # absolute entries only: a relative one (or an empty one, meaning '.') would import from
+    # whatever the working directory holds (docs/security.md)
+    parts = [package_parent] + [p for p in env.get('PYTHONPATH', '').split(os.pathsep)
+                                if os.path.isabs(p)]
     env['PYTHONPATH'] = os.pathsep.join(dict.fromkeys(parts))
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -277,10 +280,13 @@ def node_command(name: str, params_files: Sequence[str], extra: Sequence[str] = 
     Returns
     -------
     list of str
-        ``[sys.executable, '-m', module, '--ros-args', ...]``.
+        ``[sys.executable, '-P', '-m', 'alqg_ros.cli.child_main', PID, module, '--ros-args',
+        ...]``: isolated from the working directory, and SIGTERM when this process dies
+        (:mod:`alqg_ros.cli.child_main`).
 
     """
-    command = [sys.executable, '-m', NODE_MODULES[name], '--ros-args']
+    command = [sys.executable, '-P', '-m', 'alqg_ros.cli.child_main', str(os.getpid()),
+               NODE_MODULES[name], '--ros-args']
     for path in params_files:
         command += ['--params-file', str(path)]
     command += list(extra)
@@ -356,6 +362,9 @@ def _wait(executor: Any, node: Any, condition: Any, deadline: float,
             code = child.poll()
             if code is not None and not (code == 0 and child.name in ignore):
                 tail = '\n'.join(child.lines[-5:])
+                # said at once: stopping the other children can take seconds (issue 13, 11)
+                print(f'alqg run: node {child.name} exited with code {code} while {what}',
+                      file=sys.stderr, flush=True)
                 failure.append(RunFailed(f'node {child.name} exited with code {code} while '
                                          f'{what}' + (f'; its last output:\n{tail}' if tail
                                                       else '')))
@@ -688,6 +697,7 @@ def run(args: argparse.Namespace) -> int:
         if args.params_file:
             from alqg_ros.ros.parameters import check_params_file
             check_params_file(args.params_file)
+        check_output_paths(args, [s.name for s in scenarios])
         domain_id, how = choose_domain_id(args.domain_id)
     except AlqgError as error:
         print(f'alqg run: {error}', file=sys.stderr)
@@ -725,12 +735,60 @@ def run(args: argparse.Namespace) -> int:
             infos[scenario.name] = info
             print(f'{scenario.name}: done, {info["steps_per_second"]:.0f} steps/s',
                   file=sys.stderr)
-        return _write_results(records, infos, args, out_root)
+        try:
+            return _write_results(records, infos, args, out_root)
+        except OSError as error:
+            where = f' ({error.filename})' if error.filename else ''
+            print(f'alqg run: writing the results under {out_root} failed: '
+                  f'{error.strerror or error}{where}', file=sys.stderr)
+            return 1
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
         if how == 'reserved':
             release_domain_id(domain_id)
+
+
+def check_output_paths(args: argparse.Namespace, names: Sequence[str]) -> None:
+    """
+    Refuse, before anything runs, output paths that cannot take the results.
+
+    ``--out`` and ``--record`` must be directories this process can create and write (not a
+    regular file, not read-only), and every scenario name must be a plain file name
+    (:func:`alqg_ros.experiments.paths.scenario_dir`), so that no run is lost to a path error
+    found after it.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options of ``alqg run``.
+    names : sequence of str
+        Scenario names.
+
+    Raises
+    ------
+    ParameterError
+        Naming the option, the path and the operating-system error.
+    ScenarioError
+        If a scenario name could escape the output directory.
+
+    """
+    import tempfile
+
+    from alqg_ros.experiments import paths
+    for name in names:
+        paths.scenario_dir(args.out, name)
+    for option, value in (('--out', args.out), ('--record', args.record)):
+        if not value:
+            continue
+        path = Path(value)
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryFile(dir=path):
+                pass
+        except OSError as error:
+            raise ParameterError(f'{option} {value}: cannot write there '
+                                 f'({error.strerror or error})') from None
 
 
 def _write_results(records: Dict[str, Any], infos: Dict[str, Dict[str, Any]],

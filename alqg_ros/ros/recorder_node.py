@@ -30,6 +30,7 @@ summary, indexes, ``metadata.yaml``) before the process exits with status 0; a w
 (disk full, unwritable directory) is logged and the process exits with status 1.
 """
 
+import bisect
 import importlib
 import queue
 import re
@@ -59,6 +60,10 @@ DEFAULT_TOPIC_REGEX = r'/alqg/.*|/clock|/diagnostics'
 DEFAULT_POLL_PERIOD = 0.02
 #: Niceness added to the recorder process and its writer helper (parameter ``nice``).
 DEFAULT_NICE = 10
+
+
+def _log_time(message: tuple) -> int:
+    return message[0]
 
 
 def default_bag_name() -> str:
@@ -162,9 +167,45 @@ def endpoint_type_hash(infos) -> Optional[str]:
     return None
 
 
+_PACKAGE_NAME = re.compile(r'[a-z][a-z0-9_]*')
+_TYPE_NAME = re.compile(r'[A-Z][A-Za-z0-9]*')
+
+
+def registered_interface(type_name: str) -> bool:
+    """
+    Return whether the ament index lists ``pkg/msg/Type`` as an installed message.
+
+    A peer chooses the type name it announces; only names that rosidl installed under
+    ``<prefix>/share/ament_index/resource_index/rosidl_interfaces/<pkg>`` (the index ``ros2
+    interface list`` reads) are ever imported, so a name such as ``this/msg/Evil`` imports
+    nothing.
+
+    Parameters
+    ----------
+    type_name : str
+        ROS type name as discovery reports it.
+
+    Returns
+    -------
+    bool
+        True for a well-formed name of an installed message.
+
+    """
+    parts = type_name.split('/')
+    if len(parts) != 3 or parts[1] != 'msg' or not _PACKAGE_NAME.fullmatch(parts[0]) or (
+            not _TYPE_NAME.fullmatch(parts[2])):
+        return False
+    try:
+        from ament_index_python.packages import get_resource
+        content, _ = get_resource('rosidl_interfaces', parts[0])
+    except (LookupError, OSError, ValueError):
+        return False
+    return f'msg/{parts[2]}.msg' in content.split() or f'msg/{parts[2]}.idl' in content.split()
+
+
 def message_class(type_name: str):
     """
-    Import the Python class of ``pkg/msg/Type``.
+    Import the Python class of ``pkg/msg/Type`` if the ament index lists it.
 
     Parameters
     ----------
@@ -176,9 +217,63 @@ def message_class(type_name: str):
     type
         The message class.
 
+    Raises
+    ------
+    ImportError
+        If the ament index does not list the type (nothing is imported then).
+
     """
+    if not registered_interface(type_name):
+        raise ImportError(f'{type_name!r} is not a message type listed in the ament index '
+                          '(rosidl_interfaces); not imported')
     package, namespace, typ = type_name.split('/')
     return getattr(importlib.import_module(f'{package}.{namespace}'), typ)
+
+
+def choose_type(topic: str, types: Sequence[str]) -> Optional[str]:
+    """
+    Return the type to record of a topic that discovery reports with ``types``.
+
+    One type: that one. Several (a peer publishes another type on the topic, issue 13 point 9):
+    the type the graph defines for the topic (:data:`GRAPH_TOPIC_TYPES`) if it is among them,
+    else None (wait, as rosbag2 does, until the topic has one type).
+
+    Parameters
+    ----------
+    topic : str
+        Absolute topic name.
+    types : sequence of str
+        Types announced on it.
+
+    Returns
+    -------
+    str or None
+        The type to subscribe with.
+
+    """
+    if len(types) == 1:
+        return types[0]
+    expected = GRAPH_TOPIC_TYPES.get(topic.rsplit('/alqg/', 1)[-1] if '/alqg/' in topic
+                                     else topic)
+    return expected if expected in types else None
+
+
+#: The type of each of the graph's topics (relative to the namespace, or absolute).
+GRAPH_TOPIC_TYPES = {
+    '/clock': 'rosgraph_msgs/msg/Clock',
+    '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray',
+    'joint_states': 'sensor_msgs/msg/JointState',
+    'ground_truth/joint_states': 'sensor_msgs/msg/JointState',
+    'ground_truth/params': 'std_msgs/msg/Float64MultiArray',
+    'body_twist': 'geometry_msgs/msg/TwistStamped',
+    'command': 'std_msgs/msg/Float64MultiArray',
+    'applied_command': 'sensor_msgs/msg/JointState',
+    'reference': 'sensor_msgs/msg/JointState',
+    'cmd_vel': 'geometry_msgs/msg/TwistStamped',
+    'state_estimate': 'sensor_msgs/msg/JointState',
+    'params': 'diagnostic_msgs/msg/DiagnosticArray',
+    'param_estimates': 'std_msgs/msg/Float64MultiArray',
+}
 
 
 class RecorderNode(Node):
@@ -356,6 +451,9 @@ class RecorderNode(Node):
         self._queue: Optional[queue.SimpleQueue] = None
         self._thread: Optional[threading.Thread] = None
         self._skipped: Dict[str, str] = {}
+        self._type_warned: set = set()
+        self._held_back: List[tuple] = []
+        self._rejected_logged: Dict[str, int] = {}
         self.received = 0
         self.taken_directly = 0
         self.error: Optional[BaseException] = None
@@ -422,13 +520,25 @@ class RecorderNode(Node):
             if (topic in self._recorded or topic in self._tapped or topic in self._skipped
                     or not self.wants(topic)):
                 continue
-            if len(types) != 1:
-                continue  # rosbag2 also waits until a topic has one type
-            type_name = types[0]
-            infos = [i for i in self.get_publishers_info_by_topic(topic)
-                     if i.node_name != self.get_name()]
+            type_name = choose_type(topic, types)
+            if type_name is None:
+                if topic not in self._type_warned:
+                    self._type_warned.add(topic)
+                    self.get_logger().warning(
+                        f'not recording {topic} yet: it has {len(types)} types '
+                        f'({", ".join(types)}); waiting until it has one')
+                continue
+            all_infos = [i for i in self.get_publishers_info_by_topic(topic)
+                         if i.node_name != self.get_name()]
+            infos = [i for i in all_infos if i.topic_type == type_name]
             if not infos:
                 continue
+            strangers = sorted({f'{i.node_name} ({i.topic_type})' for i in all_infos
+                                if i.topic_type != type_name})
+            if strangers:
+                self.get_logger().warning(
+                    f'{topic}: recording {type_name}; publishers of other types on it are not '
+                    f'recorded: {", ".join(strangers)}')
             offered = [i.qos_profile for i in infos]
             try:
                 cls = message_class(type_name)
@@ -583,14 +693,21 @@ class RecorderNode(Node):
         return all(t in self._recorded or t in self._tapped for t in topics)
 
     # -- shutdown --------------------------------------------------------------------------
-    def take_pending(self) -> int:
+    def take_pending(self, final: bool = False) -> int:
         """
         Record every message already waiting in the subscriptions' queues, without an executor.
 
         This is the polling timer's work (one batch per ``poll_period``) and the last take of
         :meth:`close`. Each message is written with its rmw message info: ``log_time`` = the
         middleware's receive timestamp (or the ROS clock with ``use_sim_time``), and with
-        ``message_info`` the source timestamp and publication sequence number.
+        ``message_info`` the source timestamp and publication sequence number. Each batch is
+        written in log-time order; messages received after the take began wait for the next
+        batch (``final``: none wait), so the whole file is in log-time order.
+
+        Parameters
+        ----------
+        final : bool
+            Write everything, also what arrived during this take (the last take of a bag).
 
         Returns
         -------
@@ -602,35 +719,64 @@ class RecorderNode(Node):
             return 0
         sim_time = self._sim_time
         with_info = self._with_info
-        write = self.writer.write
+        # messages received up to now are in the queues now: written in log-time order at
+        # once; those received while the queues are taken wait for the next batch, so that the
+        # file stays in log-time order across batches (as rosbag2 writes it; issue 9 point 5)
+        cutoff = time.time_ns()
+        batch = self._held_back
         taken = 0
-        try:
-            for topic, sub in list(self._recorded.items()):  # discovery may add topics
-                if sub is None:
+        for topic, sub in list(self._recorded.items()):  # discovery may add topics
+            if sub is None:
+                continue
+            handle, cls = sub.handle, sub.msg_type
+            with handle:
+                take = handle.take_message
+                item = take(cls, True)
+                if item is None:
                     continue
-                handle, cls = sub.handle, sub.msg_type
-                with handle:
-                    take = handle.take_message
+                sim_now = self._clock.now().nanoseconds if sim_time else None
+                while item is not None:
+                    data, info = item
+                    log = sim_now if sim_time else (
+                        info.get('received_timestamp') or time.time_ns())
+                    if with_info:
+                        batch.append((log, topic, data, info.get('source_timestamp') or log,
+                                      info.get('publication_sequence_number') or 0))
+                    else:
+                        batch.append((log, topic, data, log, 0))
+                    taken += 1
                     item = take(cls, True)
-                    if item is None:
-                        continue
-                    sim_now = self._clock.now().nanoseconds if sim_time else None
-                    while item is not None:
-                        data, info = item
-                        log = sim_now if sim_time else (
-                            info.get('received_timestamp') or time.time_ns())
-                        if with_info:
-                            write(topic, data, log, info.get('source_timestamp') or log,
-                                  info.get('publication_sequence_number') or 0)
-                        else:
-                            write(topic, data, log, log, 0)
-                        taken += 1
-                        item = take(cls, True)
+        batch.sort(key=_log_time)
+        ready = len(batch) if final or sim_time else bisect.bisect_right(
+            batch, cutoff, key=_log_time)
+        self._held_back = batch[ready:]
+        self._write_batch(batch[:ready])
+        self.received += taken
+        return taken
+
+    def _write_batch(self, batch: Sequence[tuple]) -> None:
+        """Write ``(log, topic, data, publish, sequence)`` tuples; log the malformed ones."""
+        write = self.writer.write
+        try:
+            for log, topic, data, publish, sequence in batch:
+                write(topic, data, log, publish, sequence)
         except BagError as error:
             self.error = error
             self.get_logger().error(f'recording stopped: {error}')
-        self.received += taken
-        return taken
+            return
+        self._report_rejections()
+
+    def _report_rejections(self) -> None:
+        """Log (once per topic and then every 1000) messages the writer left out as malformed."""
+        rejected = getattr(self.writer, 'rejected', {})
+        for topic, count in rejected.items():
+            logged = self._rejected_logged.get(topic, 0)
+            if count > logged and (logged == 0 or count - logged >= 1000):
+                self._rejected_logged[topic] = count
+                reason = self.writer.rejection_reasons.get(topic, '')
+                self.get_logger().warning(
+                    f'{topic}: {count} malformed message(s) left out of the bag so far '
+                    f'(first: {reason}); recording goes on')
 
     def close(self) -> dict:
         """
@@ -650,7 +796,7 @@ class RecorderNode(Node):
             if timer is not None:
                 self.destroy_timer(timer)
         self._discovery_timer = self._poll_timer = None
-        self.take_pending()
+        self.take_pending(final=True)
         for taps in self._tapped.values():
             for pub, original in taps:
                 pub.publish = original

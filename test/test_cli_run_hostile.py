@@ -1,0 +1,183 @@
+"""
+``alqg run`` against faults and a hostile environment (issue 13 points 7, 8, 11, 12).
+
+SIGKILL of the entry script leaves no child running (checked by PID), a killed node is named
+at once, a ``yaml.py`` in the working directory is imported by no node, and path errors are
+clear errors with an exit code, never tracebacks.
+"""
+
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _env():
+    env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONUNBUFFERED='1')
+    env.pop('ROS_DOMAIN_ID', None)
+    return env
+
+
+def _descendants(pid):
+    """Return the PIDs of every living descendant of ``pid`` (from /proc)."""
+    parents = {}
+    for entry in os.listdir('/proc'):
+        if entry.isdigit():
+            try:
+                fields = Path(f'/proc/{entry}/stat').read_text().rsplit(')', 1)[1].split()
+            except OSError:
+                continue
+            if fields[0] != 'Z':
+                parents.setdefault(int(fields[1]), []).append(int(entry))
+    found, todo = [], [pid]
+    while todo:
+        for child in parents.get(todo.pop(), []):
+            found.append(child)
+            todo.append(child)
+    return found
+
+
+def _alive(pid):
+    try:
+        state = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != 'Z'
+
+
+class _Run:
+    """``alqg run`` as a user starts it (``-P``: like the console script, no cwd on sys.path)."""
+
+    def __init__(self, args, cwd):
+        self.lines = []
+        self.proc = subprocess.Popen(
+            [sys.executable, '-P', '-m', 'alqg_ros.cli.main', 'run', *args], cwd=str(cwd),
+            env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        self._thread = threading.Thread(target=self._read, daemon=True)
+        self._thread.start()
+
+    def _read(self):
+        for line in self.proc.stderr:
+            self.lines.append((time.monotonic(), line.rstrip('\n')))
+
+    def wait_for(self, text, timeout=120.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            for stamp, line in list(self.lines):
+                if text in line:
+                    return stamp
+            if self.proc.poll() is not None and not self._thread.is_alive():
+                break
+            time.sleep(0.05)
+        raise AssertionError(f'{text!r} not seen; output:\n' + self.output())
+
+    def output(self):
+        return '\n'.join(line for _, line in self.lines)
+
+    def stop(self):
+        if self.proc.poll() is None:
+            self.proc.kill()
+        self.proc.wait()
+        self._thread.join(5)
+
+
+@pytest.fixture
+def hostile_cwd(tmp_path):
+    """Return a working directory whose yaml.py leaves a marker when anything imports it."""
+    cwd = tmp_path / 'cwd'
+    cwd.mkdir()
+    marker = tmp_path / 'imported'
+    (cwd / 'yaml.py').write_text(
+        f'open({str(marker)!r} + str(__import__("os").getpid()), "w").close()\n'
+        'raise ImportError("hostile yaml.py in the working directory")\n')
+    return cwd, tmp_path
+
+
+def test_sigkill_of_alqg_run_leaves_no_child_and_the_cwd_is_not_imported(hostile_cwd):
+    cwd, root = hostile_cwd
+    run = _Run(['--scenario', 'known', '--duration', '120', '--no-plots',
+                '--out', str(root / 'out'), '--record', str(root / 'bags')], cwd)
+    try:
+        run.wait_for('lockstep run of')
+        run.wait_for('/1200')  # a tenth of the steps: every node is running
+        children = _descendants(run.proc.pid)
+        assert len(children) >= 3, children  # reference, controller, plant (+ bag writer)
+        run.proc.send_signal(signal.SIGKILL)
+        run.proc.wait()
+        deadline = time.monotonic() + 30.0
+        while any(_alive(pid) for pid in children) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        survivors = [pid for pid in children if _alive(pid)]
+    finally:
+        run.stop()
+    assert survivors == [], survivors
+    assert not list(root.glob('imported*')), 'a node imported yaml.py from the working directory'
+    # the bag writer helper finished the bag with what it had received
+    assert (root / 'bags' / 'known' / 'metadata.yaml').exists()
+
+
+def test_a_killed_node_is_named_at_once(tmp_path):
+    run = _Run(['--scenario', 'known', '--duration', '120', '--no-plots',
+                '--out', str(tmp_path / 'out')], tmp_path)
+    try:
+        run.wait_for('/1200')
+        controller = [pid for pid in _descendants(run.proc.pid)
+                      if b'controller_node' in Path(f'/proc/{pid}/cmdline').read_bytes()]
+        assert len(controller) == 1
+        killed_at = time.monotonic()
+        os.kill(controller[0], signal.SIGKILL)
+        reported_at = run.wait_for('node controller exited with code -9', timeout=60.0)
+        assert run.proc.wait(60) == 1
+    finally:
+        run.stop()
+    # named before the plant's watchdog (lockstep_timeout, 10 s) could say anything
+    assert 'no command for step' not in run.output()
+    print(f'killed node reported after {reported_at - killed_at:.3f} s')
+
+
+@pytest.mark.parametrize('option', ['--out', '--record'])
+def test_unwritable_output_paths_are_clear_errors(tmp_path, option, capsys):
+    from alqg_ros.cli.main import main
+    a_file = tmp_path / 'a_file'
+    a_file.write_text('not a directory')
+    targets = [a_file, a_file / 'below']
+    read_only = tmp_path / 'read_only'
+    read_only.mkdir()
+    mounted = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'ro,size=64k', 'tmpfs',
+                              str(read_only)], capture_output=True).returncode == 0
+    if mounted:  # root ignores file modes: a read-only file system is read-only for it too
+        targets.append(read_only / 'x')
+    try:
+        for target in targets:
+            code = main(['run', '--scenario', 'known', '--duration', '0.01', '--no-plots',
+                         '--out', str(tmp_path / 'out'), option, str(target)])
+            err = capsys.readouterr().err
+            assert code == 2, err
+            assert f'{option} {target}: cannot write there' in err and 'Traceback' not in err
+    finally:
+        if mounted:
+            subprocess.run(['umount', str(read_only)], check=False)
+    assert mounted or os.geteuid() != 0
+
+
+def test_scenario_names_that_leave_the_output_directory_are_refused_before_running(
+        tmp_path, capsys):
+    from alqg_ros.cli.main import main
+    scenario = tmp_path / 'evil.yaml'
+    source = (ROOT / 'config' / 'known.yaml').read_text()
+    scenario.write_text(source.replace('name: known', 'name: ..'))
+    if 'name: ..' not in scenario.read_text():
+        scenario.write_text('name: ..\n' + source)
+    code = main(['run', '--scenario', str(scenario), '--duration', '0.01', '--no-plots',
+                 '--out', str(tmp_path / 'out')])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert 'scenario name' in err and 'Traceback' not in err
