@@ -76,6 +76,10 @@
     anti_windup: clamp
     # [controller] back-calculation time constant in s; a double in (0.0, 1000.0]
     anti_windup_time: 0.005
+    # [controller] steps between the estimates of a step and the first command with the gains
+    # designed from them (0: the paper's per-step design; lockstep only, realtime runs the design
+    # beside the control law); an integer in [0, 1000000]
+    design_delay: 0
     # [controller] publish alqg/params every this many steps (and at once when its level changes);
     # param_estimates is published every step; an integer in [1, 1000000000]
     params_period: 10

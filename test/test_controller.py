@@ -116,7 +116,7 @@ class _FailingSolver:
 def test_riccati_failure_keeps_the_last_good_gains_and_is_flagged():
     controller = AdaptiveLqgController()
     first = controller.step(X0, np.array([2.0, 2.0]))
-    controller._lqr_solver = _FailingSolver()
+    controller.design_path.designer._lqr_solver = _FailingSolver()
     second = controller.step(X0 + 0.05, np.array([2.0, 2.0]))
     assert second.riccati_failed and not first.riccati_failed
     np.testing.assert_array_equal(second.lqr_gain, first.lqr_gain)

@@ -1,6 +1,12 @@
 """
 The indirect adaptive LQG controller: one call per control step.
 
+A step is two paths: the slow one (adapter update and gain design, :mod:`alqg_ros.core.design`)
+and the fast one (:class:`ControlPath`: feedforward, control law and observer update on an
+immutable :class:`~alqg_ros.core.design.ControllerDesign`). :class:`AdaptiveLqgController`
+composes them per step as the paper does; :class:`alqg_ros.core.realtime_controller.
+RealtimeController` runs the slow path beside the fast one.
+
 Order of one step ``k`` (docs/architecture.md), identical offline and in the controller node:
 
 1. the adapter (eq. 1.23 or another kind) updates ``theta`` from the observer's prediction
@@ -29,141 +35,29 @@ Beyond the paper (issue 5; both off by default, so the paper's runs are unchange
 
 If a Riccati equation has no verifiable stabilising solution at the new estimates, the last good
 model and gains are kept and the step is flagged (``riccati_failed``).
+
+``design_delay = d`` (default 0) lets the gains designed at step ``k`` act from step ``k + d``
+on (steps 1-2 of step ``k`` as above, steps 3-4 with the newest design of step ``k - d`` or
+before), the offline model of a design that runs beside the control law.
 """
 
-from dataclasses import dataclass, field, replace
-import math
-from typing import Optional, Tuple
+from collections import deque
+from dataclasses import dataclass
+from typing import Deque, Optional, Tuple
 
-from alqg_ros.core.adapters import AdapterConfig, AdapterInput, make_adapter
-from alqg_ros.core.errors import InputTypeError, ParameterError, RiccatiError
-from alqg_ros.core.kalman import (_ObserverDiscretiser, DISCRETISATIONS, PAPER_F, PAPER_V,
-                                  PAPER_W)
-from alqg_ros.core.lqr import _FeedforwardMaps, _GainFormula, PAPER_Q, PAPER_R
-from alqg_ros.core.model import (_inverse_inertia, _state_matrix, _trusted_theta, C_MATRIX,
-                                 check_theta, DEFAULT_CONSTANTS, input_matrix, N_INPUTS,
-                                 N_STATES, RobotConstants)
-from alqg_ros.core.riccati import WarmCareSolver
-from alqg_ros.core.validation import as_array, as_matrix, positive_scalar
+from alqg_ros.core.adapters import AdapterConfig
+from alqg_ros.core.controller_config import (ADAPTED_THETA0, ANTI_WINDUP,  # noqa: F401
+                                             ControllerConfig, DEFAULT_INTEGRAL_WEIGHT,
+                                             INITIAL_ESTIMATES)
+from alqg_ros.core.design import ControllerDesign, DesignPath
+from alqg_ros.core.errors import ParameterError, RiccatiError
+from alqg_ros.core.model import _trusted_theta, N_INPUTS, N_STATES
+from alqg_ros.core.validation import as_array
 import numpy as np
 
 
 #: ``numpy.dot``: the products of ``@`` with half its call overhead on these small operands.
 _dot = np.dot
-
-#: How the observer is initialised at the first measurement.
-INITIAL_ESTIMATES = ('measurement', 'zero')
-
-#: The paper's initial model of the adapted experiment (section 2.3): k_f = 0.1, k_bw = 2 pi.
-ADAPTED_THETA0 = (0.1, 2.0 * math.pi, 2.0 * math.pi)
-
-#: Anti-windup schemes of the integral action under a voltage limit.
-ANTI_WINDUP = ('clamp', 'back_calculation', 'none')
-
-#: Default weight of each wheel's rate-error integral in the augmented LQR cost, (rad)^-2.
-#: With the paper's rate weight 50 it sets ``sqrt(50 / 1.25e5) = 20 ms`` as the time over which
-#: an integrated error costs as much as a rate error (docs/adapters.md).
-DEFAULT_INTEGRAL_WEIGHT = 1.25e5
-
-
-@dataclass(frozen=True, eq=False)
-class ControllerConfig:
-    """
-    Configuration of :class:`AdaptiveLqgController`.
-
-    The defaults are the paper's 'adapted' experiment (section 2.3).
-
-    Attributes
-    ----------
-    dt : float
-        Control period in seconds (the paper: 1 ms).
-    theta0 : numpy.ndarray, shape (3,)
-        Initial model ``[k_f, k_bw_r, k_bw_l]``.
-    constants : RobotConstants
-        Known robot constants.
-    q, r : numpy.ndarray
-        LQR costs (eqs. 1.17-1.18).
-    w : numpy.ndarray, shape (4, 4)
-        Sensor noise covariance of the Kalman filter (eq. 1.22).
-    process_noise : numpy.ndarray, shape (4, 4)
-        ``F V F^T`` of the Kalman filter (eq. 1.21: the identity).
-    adapter : AdapterConfig
-        The parameter adapter.
-    observer_discretisation : str
-        ``'zoh'`` (exact, default) or ``'euler'``; see :mod:`alqg_ros.core.kalman`.
-    initial_estimate : str
-        ``'measurement'`` (``x_hat_0 = y_0``, default) or ``'zero'``.
-    integral_action : bool
-        Augment the LQR with the integral of the wheel-rate error (default False: the paper).
-    integral_weight : tuple of float, shape (2,)
-        Cost weights of the two integral states, > 0 (default
-        :data:`DEFAULT_INTEGRAL_WEIGHT`); used only with ``integral_action``.
-    voltage_limit : float or None
-        Motor driver limit ``|u_i| <= voltage_limit`` in volts, > 0 (default None: no limit,
-        the paper).
-    anti_windup : str
-        ``'clamp'`` (default), ``'back_calculation'`` or ``'none'``; see the module docstring.
-    anti_windup_time : float
-        Tracking time constant of ``'back_calculation'`` in seconds, > 0 (default 5 ms).
-
-    """
-
-    dt: float = 0.001
-    theta0: np.ndarray = field(default_factory=lambda: np.array(ADAPTED_THETA0))
-    constants: RobotConstants = DEFAULT_CONSTANTS
-    q: np.ndarray = field(default_factory=lambda: PAPER_Q.copy())
-    r: np.ndarray = field(default_factory=lambda: PAPER_R.copy())
-    w: np.ndarray = field(default_factory=lambda: PAPER_W.copy())
-    process_noise: np.ndarray = field(default_factory=lambda: PAPER_F @ PAPER_V @ PAPER_F.T)
-    adapter: AdapterConfig = field(default_factory=AdapterConfig)
-    observer_discretisation: str = 'zoh'
-    initial_estimate: str = 'measurement'
-    integral_action: bool = False
-    integral_weight: Tuple[float, float] = (DEFAULT_INTEGRAL_WEIGHT, DEFAULT_INTEGRAL_WEIGHT)
-    voltage_limit: Optional[float] = None
-    anti_windup: str = 'clamp'
-    anti_windup_time: float = 0.005
-
-    def __post_init__(self) -> None:
-        """Check every field; matrices must be symmetric, costs definite where required."""
-        positive_scalar(self.dt, 'dt')
-        object.__setattr__(self, 'theta0', check_theta(self.theta0, 'theta0'))
-        for name, size, definite in (('q', N_STATES, False), ('r', N_INPUTS, True),
-                                     ('w', N_STATES, True), ('process_noise', N_STATES, False)):
-            matrix = as_matrix(getattr(self, name), name, rows=size, cols=size)
-            if not np.allclose(matrix, matrix.T, rtol=0.0, atol=1e-12 * np.abs(matrix).max()):
-                raise ParameterError(f'{name} must be symmetric, got {matrix.tolist()}')
-            eigenvalues = np.linalg.eigvalsh(matrix)
-            if eigenvalues.min() < 0.0 or (definite and eigenvalues.min() <= 0.0):
-                kind = 'positive definite' if definite else 'positive semi-definite'
-                raise ParameterError(
-                    f'{name} must be {kind}, got eigenvalues {eigenvalues.tolist()}')
-            object.__setattr__(self, name, matrix)
-        if self.observer_discretisation not in DISCRETISATIONS:
-            raise ParameterError(f'observer_discretisation must be one of {DISCRETISATIONS}, '
-                                 f'got {self.observer_discretisation!r}')
-        if self.initial_estimate not in INITIAL_ESTIMATES:
-            raise ParameterError(f'initial_estimate must be one of {INITIAL_ESTIMATES}, '
-                                 f'got {self.initial_estimate!r}')
-        if not isinstance(self.adapter, AdapterConfig):
-            raise ParameterError(
-                f'adapter must be an AdapterConfig, got {type(self.adapter).__name__}')
-        if not isinstance(self.integral_action, (bool, np.bool_)):
-            raise InputTypeError(f'integral_action must be a bool, '
-                                 f'got {type(self.integral_action).__name__}')
-        object.__setattr__(self, 'integral_action', bool(self.integral_action))
-        weight = as_array(self.integral_weight, 'integral_weight', (N_INPUTS,))
-        if np.any(weight <= 0.0):
-            raise ParameterError(f'integral_weight must be > 0, got {weight.tolist()}')
-        object.__setattr__(self, 'integral_weight', tuple(float(w) for w in weight))
-        if self.voltage_limit is not None:
-            object.__setattr__(self, 'voltage_limit',
-                               positive_scalar(self.voltage_limit, 'voltage_limit'))
-        if self.anti_windup not in ANTI_WINDUP:
-            raise ParameterError(f'anti_windup must be one of {ANTI_WINDUP}, '
-                                 f'got {self.anti_windup!r}')
-        object.__setattr__(self, 'anti_windup_time',
-                           positive_scalar(self.anti_windup_time, 'anti_windup_time'))
 
 
 @dataclass(frozen=True, eq=False)
@@ -205,6 +99,10 @@ class ControllerStep:
         Integral of the wheel-rate error used for ``u`` (zeros without integral action).
     integral_gain : numpy.ndarray, shape (2, 2), or None
         ``K_z`` of the augmented LQR (None without integral action).
+    design_step : int or None
+        Step whose estimates the gains used for ``u`` were designed from
+        (:data:`~alqg_ros.core.design.INITIAL_DESIGN_STEP` for ``theta0``): ``k`` with the
+        per-step design, ``k - d`` or older with a design delay or in realtime.
 
     """
 
@@ -225,11 +123,223 @@ class ControllerStep:
     saturated: Optional[np.ndarray] = None
     integral: Optional[np.ndarray] = None
     integral_gain: Optional[np.ndarray] = None
+    design_step: Optional[int] = None
+
+
+class ControlPath:
+    """
+    The fast path of a step: feedforward, command, integral and observer update on a design.
+
+    It holds the observer's estimate, the error integral, the previous command and
+    measurement and the step index; the gains come with each call, in a
+    :class:`~alqg_ros.core.design.ControllerDesign`, so the caller decides which design acts.
+
+    Parameters
+    ----------
+    config : ControllerConfig
+        The controller's configuration (period, voltage limit, integral action, anti-windup).
+
+    """
+
+    def __init__(self, config: ControllerConfig) -> None:
+        if not isinstance(config, ControllerConfig):
+            raise ParameterError(
+                f'config must be a ControllerConfig, got {type(config).__name__}')
+        self.config = config
+        self._integral_on = config.integral_action
+        self._z = np.zeros(N_INPUTS)
+        self._x_hat: Optional[np.ndarray] = None
+        self._u_prev = np.zeros(N_INPUTS)
+        self._y_prev: Optional[np.ndarray] = None
+        self._k = 0
+
+    @property
+    def initialised(self) -> bool:
+        """Return True once :meth:`reset` has run."""
+        return self._x_hat is not None
+
+    @property
+    def k(self) -> int:
+        """Return the index of the next step."""
+        return self._k
+
+    @property
+    def x_hat(self) -> Optional[np.ndarray]:
+        """Return the observer's prediction for the next step (not a copy: never mutated)."""
+        return self._x_hat
+
+    @property
+    def u_prev(self) -> np.ndarray:
+        """Return the command of the previous step (zeros before step 1)."""
+        return self._u_prev
+
+    @property
+    def y_prev(self) -> Optional[np.ndarray]:
+        """Return the measurement of the previous step (None before step 1)."""
+        return self._y_prev
+
+    @property
+    def integral(self) -> np.ndarray:
+        """Return the integral of the wheel-rate error for the next step (a copy)."""
+        return self._z.copy()
+
+    def initial_estimate(self, y0: Optional[np.ndarray]) -> np.ndarray:
+        """
+        Return the observer's initial estimate from ``y0`` as configured.
+
+        Parameters
+        ----------
+        y0 : numpy.ndarray, shape (4,), optional
+            First measurement; required when ``initial_estimate`` is ``'measurement'``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (4,)
+            ``y0`` (a copy) or zeros.
+
+        Raises
+        ------
+        ParameterError
+            If ``y0`` is needed and missing.
+
+        """
+        if self.config.initial_estimate == 'measurement':
+            if y0 is None:
+                raise ParameterError('reset needs y0 when initial_estimate is "measurement"')
+            return as_array(y0, 'y0', (N_STATES,)).copy()
+        return np.zeros(N_STATES)
+
+    def reset(self, x_hat: np.ndarray) -> None:
+        """
+        Start again at step 0 from the estimate ``x_hat``.
+
+        Parameters
+        ----------
+        x_hat : numpy.ndarray, shape (4,)
+            Initial estimate (see :meth:`initial_estimate`).
+
+        """
+        self._x_hat = as_array(x_hat, 'x_hat', (N_STATES,))
+        self._u_prev = np.zeros(N_INPUTS)
+        self._y_prev = None
+        self._z = np.zeros(N_INPUTS)
+        self._k = 0
+
+    def act(self, design: ControllerDesign, y: np.ndarray, r: np.ndarray, theta: np.ndarray,
+            at_lower: np.ndarray, at_upper: np.ndarray, fallback: bool = False,
+            failed: bool = False) -> ControllerStep:
+        """
+        Command of the step with ``design``'s gains, then the observer over the period.
+
+        Parameters
+        ----------
+        design : ControllerDesign
+            Gains, feedforward and discrete observer to use.
+        y : numpy.ndarray, shape (4,)
+            Measurement at ``t_k`` (checked by the caller).
+        r : numpy.ndarray, shape (2,)
+            Set-points at ``t_k`` in rad/s (checked by the caller).
+        theta, at_lower, at_upper : numpy.ndarray
+            Newest estimates and bound flags, reported in the result.
+        fallback, failed : bool
+            Riccati flags of the design made for this step, reported in the result.
+
+        Returns
+        -------
+        ControllerStep
+            The command and everything behind it; the step index advances.
+
+        """
+        x_hat = self._x_hat
+        x_ref = _dot(design.state_map, r)     # eq. 1.13
+        u_ref = _dot(design.input_map, r)     # eq. 1.14
+        u = _dot(design.lqr_gain, x_hat - x_ref) + u_ref  # eq. 1.16 (as control_law)
+        z = self._z
+        if self._integral_on:
+            u = u + _dot(design.integral_gain, z)
+        u_unsaturated = u
+        limit = self.config.voltage_limit
+        if limit is not None:
+            saturated = np.abs(u_unsaturated) > limit
+            u = np.clip(u_unsaturated, -limit, limit)
+        else:
+            saturated = np.zeros(N_INPUTS, dtype=bool)
+        result = ControllerStep(
+            k=self._k, u=u, x_hat=x_hat, theta=theta.copy(), x_ref=x_ref, u_ref=u_ref,
+            lqr_gain=design.lqr_gain, kalman_gain=design.kalman_gain,
+            prediction_error=x_hat - y, at_lower=at_lower, at_upper=at_upper,
+            riccati_fallback=fallback, riccati_failed=failed, u_unsaturated=u_unsaturated,
+            saturated=saturated, integral=z.copy(), integral_gain=design.integral_gain,
+            design_step=design.source_step)
+        if self._integral_on:
+            self._z = self._integrate(design.integral_gain, z, y[:N_INPUTS] - r, u,
+                                      u_unsaturated, saturated)
+        observer = design.observer  # eq. 1.19 over the period (as ObserverMatrices.propagate)
+        self._x_hat = (_dot(observer.phi, x_hat) + _dot(observer.gamma_u, u)
+                       + _dot(observer.gamma_y, y))
+        self._u_prev = u
+        self._y_prev = y
+        self._k += 1
+        return result
+
+    def _integrate(self, integral_gain: np.ndarray, z: np.ndarray, error: np.ndarray,
+                   u: np.ndarray, u_unsaturated: np.ndarray,
+                   saturated: np.ndarray) -> np.ndarray:
+        """Advance the error integral over one period with the configured anti-windup."""
+        dt = self.config.dt
+        scheme = self.config.anti_windup
+        if not np.any(saturated) or scheme == 'none':
+            return z + dt * error
+        if scheme == 'clamp':
+            # Integrating e_i moves u_i by K_z[i, i] e_i dt; stop where that deepens saturation.
+            push = np.diag(integral_gain) * error * np.sign(u_unsaturated)
+            frozen = saturated & (push > 0.0)
+            return z + dt * np.where(frozen, 0.0, error)
+        correction = np.linalg.solve(integral_gain, u - u_unsaturated)
+        return z + dt * (error + correction / self.config.anti_windup_time)
+
+
+def check_step_inputs(y: np.ndarray, r: np.ndarray,
+                      theta_true: Optional[np.ndarray]) -> Tuple[np.ndarray, np.ndarray,
+                                                                 Optional[np.ndarray]]:
+    """
+    Check the inputs of one controller step.
+
+    Parameters
+    ----------
+    y : numpy.ndarray, shape (4,)
+        Measurement.
+    r : numpy.ndarray, shape (2,)
+        Set-points.
+    theta_true : numpy.ndarray, shape (3,), optional
+        True parameters (oracle adapter only).
+
+    Returns
+    -------
+    tuple
+        ``(y, r, theta_true)`` as float64 arrays.
+
+    Raises
+    ------
+    ShapeError, NonFiniteError, InputTypeError
+        If an input has the wrong shape or is not finite.
+
+    """
+    y = as_array(y, 'y', (N_STATES,))
+    r = as_array(r, 'r', (N_INPUTS,))
+    if theta_true is not None:
+        theta_true = _trusted_theta(theta_true, 'theta_true')
+    return y, r, theta_true
 
 
 class AdaptiveLqgController:
     """
     Kalman filter, adapter and re-solved LQR of the paper, advanced one step per call.
+
+    Each step adapts, designs the gains for the new estimates when they changed (the slow
+    path, :class:`~alqg_ros.core.design.DesignPath`) and acts with them (the fast path,
+    :class:`ControlPath`), in the paper's order; with ``config.design_delay = d`` a design
+    acts from ``d`` steps after the estimates it was made from.
 
     Parameters
     ----------
@@ -243,80 +353,55 @@ class AdaptiveLqgController:
         if not isinstance(self.config, ControllerConfig):
             raise ParameterError(
                 f'config must be a ControllerConfig, got {type(self.config).__name__}')
-        self._b = input_matrix(self.config.constants)
-        self._integral_on = self.config.integral_action
-        if self._integral_on:
-            q_aug = np.zeros((N_STATES + N_INPUTS, N_STATES + N_INPUTS))
-            q_aug[:N_STATES, :N_STATES] = self.config.q
-            q_aug[N_STATES:, N_STATES:] = np.diag(self.config.integral_weight)
-            self._lqr_solver = WarmCareSolver(q_aug, self.config.r)
-            self._b_aug = np.vstack([self._b, np.zeros((N_INPUTS, N_INPUTS))])
-        else:
-            self._lqr_solver = WarmCareSolver(self.config.q, self.config.r)
-        self._kalman_solver = WarmCareSolver(self.config.process_noise, self.config.w)
-        # Per-step work on quantities fixed by the configuration, computed once (the same
-        # operations as lqr_gain, kalman_gain, feedforward_matrices, discretise_observer).
-        self._c_t = C_MATRIX.T.copy()
-        self._lqr_formula = _GainFormula(
-            (self._b_aug if self._integral_on else self._b).T, self.config.r, negate=True)
-        self._kalman_formula = _GainFormula(C_MATRIX, self.config.w, negate=False)
-        self._feedforward = _FeedforwardMaps(_inverse_inertia(self.config.constants), self._b)
-        self._discretiser = _ObserverDiscretiser(self._b, C_MATRIX, self.config.dt,
-                                                 self.config.observer_discretisation)
-        self._adapter = make_adapter(self.config.adapter, self.config.constants)
-        self._integral_gain: Optional[np.ndarray] = None
-        self._z = np.zeros(N_INPUTS)
-        self._x_hat: Optional[np.ndarray] = None
-        self._k = 0
+        self.design_path = DesignPath(self.config)
+        self.control_path = ControlPath(self.config)
+        self._design: Optional[ControllerDesign] = None
+        self._model_key: Optional[list] = None
+        self._delay = self.config.design_delay
+        self._pending: Deque[Tuple[int, ControllerDesign]] = deque()
 
     @property
     def initialised(self) -> bool:
         """Return True once :meth:`reset` has run (the first :meth:`step` runs it)."""
-        return self._x_hat is not None
+        return self.control_path.initialised
 
     @property
     def k(self) -> int:
         """Return the index of the next step."""
-        return self._k
+        return self.control_path.k
 
     @property
     def theta(self) -> np.ndarray:
         """Return the current parameter estimates (a copy)."""
-        return self._theta.copy()
+        return self.design_path.theta
+
+    @property
+    def design(self) -> Optional[ControllerDesign]:
+        """Return the design the next command uses (None before :meth:`reset`)."""
+        return self._design
 
     @property
     def adapter(self) -> object:
         """Return the adapter object (for diagnostics such as the RLS covariance)."""
-        return self._adapter
+        return self.design_path.adapter
 
     def set_adapter(self, config: AdapterConfig) -> None:
         """
-        Replace the adapter (for example new gains or bounds at run time), keeping the estimates.
+        Replace the adapter, keeping the estimates (:meth:`DesignPath.set_adapter`).
 
         Parameters
         ----------
         config : AdapterConfig
-            The new adapter configuration.
-
-        Raises
-        ------
-        ParameterError
-            If ``config`` is not a valid adapter configuration; nothing is changed then.
+            The new adapter configuration (a bad one raises ParameterError, changing nothing).
 
         """
-        if not isinstance(config, AdapterConfig):
-            raise ParameterError(f'config must be an AdapterConfig, got {type(config).__name__}')
-        adapter = make_adapter(config, self.config.constants)
-        new_config = replace(self.config, adapter=config)
-        if self.initialised:
-            adapter.reset(self._theta.copy())
-        self.config = new_config
-        self._adapter = adapter
+        self.design_path.set_adapter(config)
+        self.config = self.design_path.config
 
     @property
     def integral(self) -> np.ndarray:
         """Return the integral of the wheel-rate error for the next step (a copy)."""
-        return self._z.copy()
+        return self.control_path.integral
 
     def reset(self, y0: Optional[np.ndarray] = None) -> None:
         """
@@ -335,48 +420,12 @@ class AdaptiveLqgController:
             If the initial model has no stabilising Riccati solution.
 
         """
-        if self.config.initial_estimate == 'measurement':
-            if y0 is None:
-                raise ParameterError('reset needs y0 when initial_estimate is "measurement"')
-            x_hat = as_array(y0, 'y0', (N_STATES,)).copy()
-        else:
-            x_hat = np.zeros(N_STATES)
-        self._theta = self.config.theta0.copy()
-        self._adapter.reset(self._theta.copy())
-        self._lqr_solver.reset()
-        self._kalman_solver.reset()
-        self._update_model(self._theta)
-        self._x_hat = x_hat
-        self._u_prev = np.zeros(N_INPUTS)
-        self._y_prev: Optional[np.ndarray] = None
-        self._z = np.zeros(N_INPUTS)
-        self._k = 0
-
-    def _update_model(self, theta: np.ndarray) -> bool:
-        """Rebuild A(theta), both gains and the discrete observer; return True on fallback."""
-        a = _state_matrix(_trusted_theta(theta), self.config.constants)
-        b = self._b
-        if self._integral_on:
-            a_aug = np.zeros((N_STATES + N_INPUTS, N_STATES + N_INPUTS))
-            a_aug[:N_STATES, :N_STATES] = a
-            a_aug[N_STATES:, :N_INPUTS] = np.eye(N_INPUTS)
-            lqr = self._lqr_solver.solve(a_aug, self._b_aug)
-        else:
-            lqr = self._lqr_solver.solve(a, b)
-        kalman = self._kalman_solver.solve(a.T, self._c_t)
-        self._a = a
-        self._model_theta = theta.copy()
-        self._model_key = theta.tolist()
-        if self._integral_on:
-            gain = self._lqr_formula.gain(lqr.X)       # eq. 1.15
-            self._lqr_gain = gain[:, :N_STATES]
-            self._integral_gain = gain[:, N_STATES:]
-        else:
-            self._lqr_gain = self._lqr_formula.gain(lqr.X)  # eq. 1.15
-        self._kalman_gain = self._kalman_formula.gain(kalman.X).T  # eq. 1.20
-        self._observer = self._discretiser.discretise(a, self._kalman_gain)
-        self._state_map, self._input_map = self._feedforward.maps(a)
-        return bool(lqr.fallback or kalman.fallback)
+        x_hat = self.control_path.initial_estimate(y0)
+        design = self.design_path.reset()
+        self._design = design
+        self._model_key = design.theta.tolist()
+        self._pending.clear()
+        self.control_path.reset(x_hat)
 
     def step(self, y: np.ndarray, r: np.ndarray,
              theta_true: Optional[np.ndarray] = None) -> ControllerStep:
@@ -403,63 +452,29 @@ class AdaptiveLqgController:
             If an input has the wrong shape or is not finite (nothing is changed then).
 
         """
-        y = as_array(y, 'y', (N_STATES,))
-        r = as_array(r, 'r', (N_INPUTS,))
-        if theta_true is not None:
-            theta_true = _trusted_theta(theta_true, 'theta_true')
-        if self._x_hat is None:
+        y, r, theta_true = check_step_inputs(y, r, theta_true)
+        control = self.control_path
+        if not control.initialised:
             self.reset(y)
-        x_hat = self._x_hat
-        adapted = self._adapter.update(AdapterInput(
-            k=self._k, dt=self.config.dt, theta=self._theta, x_hat=x_hat, y=y,
-            u_prev=self._u_prev, y_prev=self._y_prev, theta_true=theta_true))
-        self._theta = adapted.theta
+        k = control.k
+        adapted = self.design_path.adapt(k, control.x_hat, y, control.u_prev, control.y_prev,
+                                         theta_true)
+        theta = adapted.theta
         fallback = failed = False
-        if self._theta.tolist() != self._model_key:  # as np.array_equal, without its cost
+        if theta.tolist() != self._model_key:  # as np.array_equal, without its cost
             try:
-                fallback = self._update_model(self._theta)
+                design = self.design_path.design(k)
             except RiccatiError:
                 failed = True
-        x_ref = _dot(self._state_map, r)     # eq. 1.13
-        u_ref = _dot(self._input_map, r)     # eq. 1.14
-        u = _dot(self._lqr_gain, x_hat - x_ref) + u_ref  # eq. 1.16 (as control_law)
-        z = self._z
-        if self._integral_on:
-            u = u + _dot(self._integral_gain, z)
-        u_unsaturated = u
-        limit = self.config.voltage_limit
-        if limit is not None:
-            saturated = np.abs(u_unsaturated) > limit
-            u = np.clip(u_unsaturated, -limit, limit)
-        else:
-            saturated = np.zeros(N_INPUTS, dtype=bool)
-        result = ControllerStep(
-            k=self._k, u=u, x_hat=x_hat, theta=self._theta.copy(), x_ref=x_ref, u_ref=u_ref,
-            lqr_gain=self._lqr_gain, kalman_gain=self._kalman_gain,
-            prediction_error=x_hat - y, at_lower=adapted.at_lower, at_upper=adapted.at_upper,
-            riccati_fallback=fallback, riccati_failed=failed, u_unsaturated=u_unsaturated,
-            saturated=saturated, integral=z.copy(), integral_gain=self._integral_gain)
-        if self._integral_on:
-            self._z = self._integrate(z, y[:N_INPUTS] - r, u, u_unsaturated, saturated)
-        observer = self._observer  # eq. 1.19 over the period (as ObserverMatrices.propagate)
-        self._x_hat = (_dot(observer.phi, x_hat) + _dot(observer.gamma_u, u)
-                       + _dot(observer.gamma_y, y))
-        self._u_prev = u
-        self._y_prev = y
-        self._k += 1
-        return result
-
-    def _integrate(self, z: np.ndarray, error: np.ndarray, u: np.ndarray,
-                   u_unsaturated: np.ndarray, saturated: np.ndarray) -> np.ndarray:
-        """Advance the error integral over one period with the configured anti-windup."""
-        dt = self.config.dt
-        scheme = self.config.anti_windup
-        if not np.any(saturated) or scheme == 'none':
-            return z + dt * error
-        if scheme == 'clamp':
-            # Integrating e_i moves u_i by K_z[i, i] e_i dt; stop where that deepens saturation.
-            push = np.diag(self._integral_gain) * error * np.sign(u_unsaturated)
-            frozen = saturated & (push > 0.0)
-            return z + dt * np.where(frozen, 0.0, error)
-        correction = np.linalg.solve(self._integral_gain, u - u_unsaturated)
-        return z + dt * (error + correction / self.config.anti_windup_time)
+            else:
+                fallback = design.fallback
+                self._model_key = design.theta.tolist()
+                if self._delay:
+                    self._pending.append((k + self._delay, design))
+                else:
+                    self._design = design
+        pending = self._pending
+        while pending and pending[0][0] <= k:
+            self._design = pending.popleft()[1]
+        return control.act(self._design, y, r, theta, adapted.at_lower, adapted.at_upper,
+                           fallback, failed)

@@ -294,6 +294,10 @@ CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               choices=('clamp', 'back_calculation', 'none')),
     ParamSpec('anti_windup_time', 'double', 0.005, 'back-calculation time constant in s',
               0.0, 1e3, low_open=True),
+    ParamSpec('design_delay', 'integer', 0,
+              'steps between the estimates of a step and the first command with the gains '
+              "designed from them (0: the paper's per-step design; lockstep only, realtime "
+              'runs the design beside the control law)', 0, 10 ** 6),
     ParamSpec('mode', 'string', 'lockstep',
               'lockstep: one step per measurement, set-point of the same stamp; realtime: '
               'the newest measurement only (older ones are skipped), newest set-point at or '
@@ -628,7 +632,8 @@ def controller_config(values: Mapping[str, Any]) -> Any:
         integral_action=bool(values['integral_action']),
         integral_weight=tuple(values['integral_weight']),
         voltage_limit=values['voltage_limit'] if values['voltage_limit'] > 0.0 else None,
-        anti_windup=values['anti_windup'], anti_windup_time=values['anti_windup_time'])
+        anti_windup=values['anti_windup'], anti_windup_time=values['anti_windup_time'],
+        design_delay=int(values['design_delay']))
 
 
 def square_wave(values: Mapping[str, Any]) -> Any:
@@ -761,6 +766,7 @@ def controller_parameters(config: Any) -> Dict[str, Any]:
         'voltage_limit': 0.0 if limit is None else float(limit),
         'anti_windup': str(getattr(config, 'anti_windup', 'clamp')),
         'anti_windup_time': float(getattr(config, 'anti_windup_time', 0.005)),
+        'design_delay': int(getattr(config, 'design_delay', 0)),
     }
     values.update(robot_parameters(config.constants))
     return values
