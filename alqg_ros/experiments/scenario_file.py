@@ -455,14 +455,37 @@ def load_scenario(path_or_name: PathLike) -> Scenario:
         path = find_scenario(text)
     if not path.is_file():
         raise ScenarioError(f'{path}: no such scenario file')
+    data = read_yaml(path)
+    return scenario_from_dict(data, source=str(path), default_name=path.stem)
+
+
+def read_yaml(path: PathLike) -> Any:
+    """
+    Read a YAML file safely, refusing duplicate keys (PyYAML silently keeps the last).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+
+    Returns
+    -------
+    object
+        The parsed content (plain dicts, lists, strings and numbers).
+
+    Raises
+    ------
+    ScenarioError
+        If the file cannot be read or is not valid YAML; the message names the file.
+
+    """
     try:
         with open(path, 'r', encoding='utf-8') as stream:
-            data = yaml.load(stream, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader)
+            return yaml.load(stream, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader)
     except yaml.YAMLError as error:
         raise ScenarioError(f'{path}: not valid YAML: {error}') from error
     except OSError as error:
         raise ScenarioError(f'{path}: cannot be read: {error}') from error
-    return scenario_from_dict(data, source=str(path), default_name=path.stem)
 
 
 def config_dirs() -> List[Path]:
