@@ -50,7 +50,9 @@ def test_ament_index_resolves_the_installed_package(colcon_install):
     assert pathlib.Path(prefix) == colcon_install
     share = pathlib.Path(share)
     assert (share / 'package.xml').is_file()
-    installed = sorted(p.name for p in (share / 'config').iterdir())
+    installed = sorted(p.name for p in (share / 'config').iterdir() if p.is_file())
     expected = sorted(p.name for p in (ROOT / 'config').iterdir()
                       if p.suffix in ('.yaml', '.json'))
     assert installed == expected
+    sweeps = sorted(p.name for p in (share / 'config' / 'sweeps').iterdir())
+    assert sweeps == sorted(p.name for p in (ROOT / 'config' / 'sweeps').glob('*.yaml'))
