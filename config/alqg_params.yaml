@@ -50,6 +50,9 @@
     # [plant] publish the plant status on /diagnostics every this many steps; an integer in [1,
     # 1000000000]
     diagnostics_period: 100
+    # [plant] sim s after a rejected or missed command during which /diagnostics stays WARN
+    # (counters stay cumulative; the level returns to OK after it); a double in [0.0, 10000000.0]
+    diagnostics_window: 1.0
     # [plant] wall-clock s to wait for the controller and the subscribers before step 0; a double
     # in (0.0, 3600.0]
     startup_timeout: 30.0

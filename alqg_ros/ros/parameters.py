@@ -242,6 +242,10 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     ParamSpec('diagnostics_period', 'integer', 100,
               'publish the plant status on /diagnostics every this many steps', 1, 10 ** 9,
               dynamic=True),
+    ParamSpec('diagnostics_window', 'double', 1.0,
+              'sim s after a rejected or missed command during which /diagnostics stays WARN '
+              '(counters stay cumulative; the level returns to OK after it)', 0.0, 1e7,
+              dynamic=True),
     ParamSpec('startup_timeout', 'double', 30.0,
               'wall-clock s to wait for the controller and the subscribers before step 0',
               0.0, 3600.0, low_open=True),

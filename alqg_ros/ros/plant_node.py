@@ -38,12 +38,14 @@ import time
 from typing import Any, Dict, List, Optional
 
 from alqg_ros.core.errors import AlqgError, ParameterError
+from alqg_ros.core.log_histogram import LogHistogram
 from alqg_ros.core.model import body_twist
 from alqg_ros.core.plant import Plant
 from alqg_ros.core.timebase import period_ns, step_count, step_stamp_ns
 from alqg_ros.ros import conversions
 from alqg_ros.ros.node_common import publish_if_subscribed, run_node, ThrottledLog
 from alqg_ros.ros.parameters import declare_node_parameters, plant_config, PLANT_PARAMETERS
+from alqg_ros.ros.plant_status import plant_status_level
 from alqg_ros.ros.qos import qos, topic
 import numpy as np
 from rclpy.clock import Clock, ClockType
@@ -118,7 +120,9 @@ class PlantNode(Node):
         self.counters: Dict[str, int] = {
             'commands_applied': 0, 'commands_rejected': 0, 'commands_missed': 0,
             'commands_late': 0, 'commands_stale': 0, 'watchdog_trips': 0}
-        self.latencies: List[float] = []
+        #: Command latencies (publish of step k -> its command), s: fixed memory, O(1) a step.
+        self.latency = LogHistogram()
+        self._last_problem_k: Optional[int] = None   # last rejected or missed command
         self._created_at = time.monotonic()
         #: ``time.monotonic()`` at step 0 and after the last step (None until then).
         self.started_at: Optional[float] = None
@@ -260,6 +264,7 @@ class PlantNode(Node):
             u = conversions.command_from_cdr(data, self._values['max_voltage'])
         except AlqgError as error:
             self.counters['commands_rejected'] += 1
+            self._last_problem_k = self._plant.k
             self._log.warn('bad_command', f'rejected command: {error}')
             return
         now = time.monotonic()
@@ -274,12 +279,12 @@ class PlantNode(Node):
             if not self._waiting:
                 self.counters['commands_stale'] += 1
                 return
-            self.latencies.append(now - self._published_at)
+            self.latency.add(now - self._published_at)
             self.counters['commands_applied'] += 1
             self._apply(u)
         else:
             if not self._fresh_command:
-                self.latencies.append(now - self._published_at)
+                self.latency.add(now - self._published_at)
             self._fresh_command = True
             self._latest_command = u
 
@@ -290,6 +295,7 @@ class PlantNode(Node):
         if time.monotonic() - self._published_at < self._values['lockstep_timeout']:
             return
         self.counters['commands_missed'] += 1
+        self._last_problem_k = self._plant.k
         if not self._in_timeout:
             self._in_timeout = True
             self.counters['watchdog_trips'] += 1
@@ -320,6 +326,7 @@ class PlantNode(Node):
                     f'no command for {timeout} s: applying 0 V until commands return')
             u = np.zeros(2)
             self.counters['commands_missed'] += 1
+            self._last_problem_k = self._plant.k
         self._apply(u)
 
     # ----------------------------------------------------------------------------------------
@@ -330,26 +337,18 @@ class PlantNode(Node):
         Returns
         -------
         dict
-            ``{'p50': ..., 'p99': ..., 'n': ...}`` (NaN when no command arrived).
+            ``{'p50': ..., 'p99': ..., 'n': ...}`` (NaN when no command arrived), from the
+            fixed histogram :attr:`latency` (within 0.5 %: :mod:`alqg_ros.core.log_histogram`).
 
         """
-        if not self.latencies:
-            return {'p50': float('nan'), 'p99': float('nan'), 'n': 0}
-        values = np.asarray(self.latencies)
-        return {'p50': float(np.percentile(values, 50)), 'p99': float(np.percentile(values, 99)),
-                'n': int(values.size)}
+        return self.latency.summary()
 
     def publish_status(self) -> None:
         """Publish the plant status on ``/diagnostics`` (counters, watchdog, latency)."""
-        level = conversions.LEVEL_OK
-        message = 'running' if self._started and not self._done else (
-            'done' if self._done else 'waiting for the controller')
-        if self._in_timeout:
-            level, message = conversions.LEVEL_WARN, 'watchdog: no commands, applying 0 V'
-        elif self.counters['commands_rejected'] or self.counters['commands_missed']:
-            level = conversions.LEVEL_WARN
-        if getattr(self, '_failure', None):
-            level, message = conversions.LEVEL_ERROR, self._failure
+        level, message = plant_status_level(
+            self._plant.k, started=self._started, done=self._done, failure=self.failed,
+            in_timeout=self._in_timeout, last_problem_step=self._last_problem_k,
+            window_steps=step_count(self._values['diagnostics_window'], self._dt))
         latency = self.latency_percentiles()
         values = dict(self.counters)
         values.update({'step': self._plant.k, 'mode': self._mode,

@@ -1,0 +1,89 @@
+"""
+The plant node against a scripted controller.
+
+Diagnostics that recover, latency statistics in fixed memory, the realtime start handshake,
+runs without commands, the pending measurement.
+"""
+
+from alqg_ros.ros import conversions
+from alqg_ros.ros.plant_node import PlantNode
+from alqg_ros.ros.qos import qos, topic
+import pytest
+from rclpy.node import Node
+from ros_helpers import overrides, ros_graph
+
+
+class FakeController(Node):
+    """Subscribes to the measurements and diagnostics, publishes commands when told to."""
+
+    def __init__(self, name: str = 'fake_controller', **kwargs):
+        """Create the command publisher and the collecting subscriptions."""
+        super().__init__(name, **kwargs)
+        self.measurements = []
+        self.diagnostics = []
+        self.command = self.create_publisher(conversions.Float64MultiArray, topic('command'),
+                                             qos('command'))
+        self.create_subscription(conversions.JointState, topic('joint_states'),
+                                 self.measurements.append, qos('joint_states'))
+        self.create_subscription(conversions.DiagnosticArray, topic('diagnostics'),
+                                 self.diagnostics.append, qos('diagnostics'))
+
+    def send(self, values=(1.0, 1.0)):
+        """Publish one command."""
+        self.command.publish(conversions.array_message(list(values)))
+
+    def plant_levels(self):
+        """Return the level of every plant status received, in order."""
+        return [conversions.diagnostic_level(s) for m in self.diagnostics for s in m.status
+                if s.name.endswith(': plant')]
+
+
+@pytest.fixture
+def graph():
+    with ros_graph() as g:
+        yield g
+
+
+def _answer(graph, fake, plant, count):
+    """Answer ``count`` measurements with one good command each (lockstep)."""
+    for _ in range(count):
+        seen = len(fake.measurements)
+        k = plant.plant.k
+        fake.send()
+        assert graph.spin_until(lambda: plant.plant.k == k + 1
+                                and len(fake.measurements) > seen)
+
+
+def test_plant_diagnostics_return_to_ok_after_a_rejected_command(graph):
+    fake = graph.add(FakeController(context=graph.context))
+    plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
+        {'duration': 0.0, 'diagnostics_period': 1, 'diagnostics_window': 0.005})))
+    assert graph.spin_until(lambda: plant.started and len(fake.measurements) == 1)
+    _answer(graph, fake, plant, 3)
+    assert graph.spin_until(lambda: len(fake.plant_levels()) >= 3)
+    assert fake.plant_levels()[-1] == conversions.LEVEL_OK
+    fake.send((float('nan'), 0.0))
+    assert graph.spin_until(lambda: plant.counters['commands_rejected'] == 1)
+    _answer(graph, fake, plant, 2)
+    assert graph.spin_until(lambda: conversions.LEVEL_WARN in fake.plant_levels())
+    # healthy again: 5 steps (diagnostics_window 5 ms) later the level is OK, the count stays
+    _answer(graph, fake, plant, 8)
+    assert graph.spin_until(lambda: fake.plant_levels()[-1] == conversions.LEVEL_OK)
+    assert plant.counters['commands_rejected'] == 1
+    last = fake.diagnostics[-1].status[0]
+    assert {v.key: v.value for v in last.values}['commands_rejected'] == '1'
+
+
+def test_plant_latency_statistics_stay_in_fixed_memory(graph):
+    fake = graph.add(FakeController(context=graph.context))
+    plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
+        {'duration': 0.0})))
+    assert graph.spin_until(lambda: plant.started and len(fake.measurements) == 1)
+    size = plant.latency.nbytes
+    _answer(graph, fake, plant, 60)
+    assert plant.latency.count == 60
+    assert plant.latency.nbytes == size
+    summary = plant.latency_percentiles()
+    assert summary['n'] == 60
+    assert plant.latency.minimum <= summary['p50'] <= summary['p99'] <= plant.latency.maximum
+    assert not hasattr(plant, 'latencies')
