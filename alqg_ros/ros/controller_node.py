@@ -27,6 +27,13 @@ receives, so a restarted controller takes over.
 
 Runtime changes of ``adapter.gamma``, ``adapter.lower`` and ``adapter.upper`` rebuild the
 adapter (the estimates are kept); inconsistent values are refused with the core's reason.
+
+In realtime mode the core is :class:`alqg_ros.core.realtime_controller.RealtimeController`:
+the measurement callback runs the control law and the observer update with the newest design,
+and the adapter and the gain design run in a worker thread beside the executor, so a command
+never waits for a design (``late_designs`` counts the steps at which the worker was still busy
+with an earlier sample, so that an older design acted). Lockstep keeps the per-step design of
+:class:`~alqg_ros.core.controller.AdaptiveLqgController`, equal to the offline run to the bit.
 """
 
 import sys
@@ -35,6 +42,7 @@ from typing import Any, Dict, List, Optional, Tuple
 from alqg_ros.core.controller import AdaptiveLqgController, ControllerStep
 from alqg_ros.core.errors import AlqgError, ParameterError
 from alqg_ros.core.model import PARAM_NAMES
+from alqg_ros.core.realtime_controller import bound_gil_wait, RealtimeController
 from alqg_ros.core.timebase import step_count, step_from_stamp_ns
 from alqg_ros.ros import conversions
 from alqg_ros.ros.node_common import publish_if_subscribed, run_node, ThrottledLog
@@ -72,8 +80,16 @@ class ControllerNode(Node):
         super().__init__(node_name, **kwargs)
         self._values = declare_node_parameters(self, CONTROLLER_PARAMETERS,
                                                self._on_parameters)
+        self._realtime = self._values['mode'] == 'realtime'
         try:
-            self._controller = AdaptiveLqgController(controller_config(self._values))
+            config = controller_config(self._values)
+            if self._realtime:
+                # the design beside the control law; a callback waits for the GIL at most for
+                # the rest of the design's current bytecode run (docs/ros_graph.md)
+                self._controller = RealtimeController(config)
+                bound_gil_wait()
+            else:
+                self._controller = AdaptiveLqgController(config)
         except AlqgError as error:
             raise ParameterError(f'node {self.get_name()!r}: {error}') from error
         self._dt = float(self._values['dt'])
@@ -91,7 +107,6 @@ class ControllerNode(Node):
         self._pub_theta = self.create_publisher(conversions.Float64MultiArray,
                                                 topic('param_estimates'),
                                                 qos('param_estimates'))
-        self._realtime = self._values['mode'] == 'realtime'
         # realtime: depth 1, so a controller that falls behind acts on the newest measurement
         # raw: the two per-step inputs are read from their CDR bytes (conversions.*_from_cdr)
         self.create_subscription(conversions.JointState, topic('joint_states'),
@@ -119,15 +134,22 @@ class ControllerNode(Node):
         self.counters: Dict[str, int] = {
             'steps': 0, 'rejected_measurements': 0, 'rejected_references': 0,
             'stale_measurements': 0, 'riccati_fallbacks': 0, 'riccati_failures': 0,
-            'bound_hits': 0, 'restarts': 0, 'skipped_measurements': 0, 'step_errors': 0}
+            'bound_hits': 0, 'restarts': 0, 'skipped_measurements': 0, 'step_errors': 0,
+            'late_designs': 0}
         self.last_step: Optional[ControllerStep] = None
         self._last_level: Optional[int] = None
 
     # ----------------------------------------------------------------------------------------
     @property
-    def controller(self) -> AdaptiveLqgController:
-        """Return the core controller."""
+    def controller(self) -> Any:
+        """Return the core: the per-step or, in realtime mode, the realtime controller."""
         return self._controller
+
+    def destroy_node(self) -> None:
+        """Stop the realtime design worker (if any), then destroy the node."""
+        if self._realtime and hasattr(self, '_controller'):
+            self._controller.close()
+        super().destroy_node()
 
     def _on_parameters(self, changes: Dict[str, Any]) -> Optional[str]:
         """Rebuild the adapter on a runtime change of its gains or bounds; refuse bad sets."""
@@ -253,6 +275,8 @@ class ControllerNode(Node):
                     self.get_logger().info(
                         f'initialised from the measurement at step '
                         f'{step_from_stamp_ns(stamp, self._dt)} (joined a running plant)')
+            if self._realtime and controller.busy:
+                self.counters['late_designs'] += 1  # the worker is behind: an older design acts
             step = controller.step(y, r, theta_true=theta_true)
         except AlqgError as error:
             # The inputs were checked already; whatever the core still refuses (for example a

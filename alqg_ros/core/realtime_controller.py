@@ -1,0 +1,340 @@
+"""
+The adaptive LQG controller with its design beside the control law (realtime mode).
+
+:class:`RealtimeController` has the interface of
+:class:`~alqg_ros.core.controller.AdaptiveLqgController` (``reset``, ``step``, ``theta``,
+``set_adapter``...), but a step runs only the fast path in the caller's thread: the control
+law (eqs. 1.13-1.16) and the observer update (eq. 1.19) with the newest
+:class:`~alqg_ros.core.design.ControllerDesign` that has been handed over. The step's sample
+(prediction ``x_hat_k``, ``y_k``, previous command and measurement) goes to a worker thread,
+which runs the adapter on every sample in order (eq. 1.23 or another kind) and designs the gains
+for the newest estimates (two Riccati solves, observer discretisation), then hands the design
+over by one reference assignment: gains and the model they belong to travel together, and a
+command is never computed from the gains of one model and the observer of another.
+
+The command for a measurement never waits for a design: :meth:`RealtimeController.step` takes
+no lock the worker holds while it adapts or designs (only the short lock of the sample queue).
+If designs take longer than a period, the control law keeps the last design (``design_step``
+of each :class:`~alqg_ros.core.controller.ControllerStep` says how old it is) and the worker
+catches up with every queued sample before its next design. With a worker that keeps pace,
+the design acting at step ``k`` is the one of step ``k - 1``: ``design_delay = 1`` of the
+per-step controller (the tests prove that equality to the bit).
+
+Why a thread (measured, docs/ros_graph.md "Realtime mode"): the design takes about 100 us, a
+tenth of a period, and the worker releases the GIL while it waits for the next sample; a
+measurement callback that arrives during a design waits for the GIL at most for the rest of
+that design (the interpreter's switch interval, 5 ms by default, is lowered for the process by
+:func:`bound_gil_wait` to 0.1 ms so that a longer design is interrupted). A process would
+avoid the GIL entirely but costs a copy and a wake-up of another process per sample on a
+machine whose two cores already run plant, controller and reference.
+
+Reset and :meth:`set_adapter` take the worker's lock (they may wait for one design); they are
+rare (a new run, a parameter change), never per step.
+"""
+
+from collections import deque
+import sys
+import threading
+from typing import Callable, Deque, Optional, Tuple
+
+from alqg_ros.core.adapters import AdapterConfig
+from alqg_ros.core.controller import check_step_inputs, ControllerStep, ControlPath
+from alqg_ros.core.controller_config import ControllerConfig
+from alqg_ros.core.design import ControllerDesign, DesignPath
+from alqg_ros.core.errors import ParameterError, RiccatiError
+import numpy as np
+
+
+#: The interpreter switch interval :func:`bound_gil_wait` sets, in s.
+REALTIME_SWITCH_INTERVAL = 1e-4
+
+#: One step's sample for the adapter: ``(k, x_hat, y, u_prev, y_prev, theta_true)``.
+Sample = Tuple[int, np.ndarray, np.ndarray, np.ndarray, Optional[np.ndarray],
+               Optional[np.ndarray]]
+
+#: Test hook: called in the worker with each new design before it is handed over (a slow design).
+DesignHook = Callable[[ControllerDesign], None]
+
+
+def bound_gil_wait(interval: float = REALTIME_SWITCH_INTERVAL) -> float:
+    """
+    Lower the interpreter's switch interval so a waiting thread gets the GIL sooner.
+
+    Parameters
+    ----------
+    interval : float
+        The new interval in s (> 0); it is only ever lowered.
+
+    Returns
+    -------
+    float
+        The interval in force afterwards.
+
+    Raises
+    ------
+    ParameterError
+        If ``interval`` is not > 0.
+
+    """
+    if not interval > 0.0:
+        raise ParameterError(f'switch interval must be > 0 s, got {interval!r}')
+    if sys.getswitchinterval() > interval:
+        sys.setswitchinterval(interval)
+    return sys.getswitchinterval()
+
+
+class RealtimeController:
+    """
+    Control law in the caller's thread, adapter and gain design in a worker thread.
+
+    Parameters
+    ----------
+    config : ControllerConfig, optional
+        The configuration (``design_delay`` must be 0: the delay here is real).
+    design_hook : callable, optional
+        Test hook, called in the worker thread with each new design just before it is handed
+        over (inside the design, holding the worker's lock); a hook that blocks simulates an
+        arbitrarily slow design.
+
+    Raises
+    ------
+    ParameterError
+        If ``config`` is not a ControllerConfig or asks for a simulated design delay.
+
+    """
+
+    def __init__(self, config: Optional[ControllerConfig] = None,
+                 design_hook: Optional[DesignHook] = None) -> None:
+        self.config = config if config is not None else ControllerConfig()
+        if not isinstance(self.config, ControllerConfig):
+            raise ParameterError(
+                f'config must be a ControllerConfig, got {type(self.config).__name__}')
+        if self.config.design_delay:
+            raise ParameterError(
+                f'design_delay must be 0 with the realtime controller (its delay is the '
+                f'design time), got {self.config.design_delay}')
+        self.design_path = DesignPath(self.config)
+        self.control_path = ControlPath(self.config)
+        self.design_hook = design_hook
+        self._design: Optional[ControllerDesign] = None
+        self._latest: Optional[Tuple[np.ndarray, np.ndarray, np.ndarray]] = None
+        self._samples: Deque[Sample] = deque()
+        self._wake = threading.Condition(threading.Lock())
+        self._lock = threading.Lock()  # the design path: worker, reset, set_adapter
+        self._generation = 0
+        self._stopped = False
+        self._thread: Optional[threading.Thread] = None
+        self._idle = threading.Event()
+        self._idle.set()
+        self._model_key: Optional[list] = None
+        self.designs = 0
+        self.design_fallbacks = 0
+        self.design_failures = 0
+        self._reported = (0, 0)
+
+    # ---------------------------------------------------------------------------------------
+    @property
+    def initialised(self) -> bool:
+        """Return True once :meth:`reset` has run (the first :meth:`step` runs it)."""
+        return self.control_path.initialised
+
+    @property
+    def k(self) -> int:
+        """Return the index of the next step."""
+        return self.control_path.k
+
+    @property
+    def theta(self) -> np.ndarray:
+        """Return the newest estimates the worker has produced (a copy)."""
+        latest = self._latest
+        if latest is None:
+            return self.config.theta0.copy()
+        return latest[0].copy()
+
+    @property
+    def design(self) -> Optional[ControllerDesign]:
+        """Return the design the next command uses (None before :meth:`reset`)."""
+        return self._design
+
+    @property
+    def adapter(self) -> object:
+        """Return the adapter object (the worker updates it)."""
+        return self.design_path.adapter
+
+    @property
+    def integral(self) -> np.ndarray:
+        """Return the integral of the wheel-rate error for the next step (a copy)."""
+        return self.control_path.integral
+
+    @property
+    def pending_samples(self) -> int:
+        """Return how many samples wait for the worker (not counting one it is working on)."""
+        return len(self._samples)
+
+    @property
+    def busy(self) -> bool:
+        """Return True while the worker has not adapted and designed for every sample yet."""
+        return not self._idle.is_set()
+
+    def set_adapter(self, config: AdapterConfig) -> None:
+        """
+        Replace the adapter, keeping the estimates (may wait for the design in progress).
+
+        Parameters
+        ----------
+        config : AdapterConfig
+            The new adapter configuration (a bad one raises ParameterError, changing nothing).
+
+        """
+        with self._lock:
+            self.design_path.set_adapter(config)
+            self.config = self.design_path.config
+
+    # ---------------------------------------------------------------------------------------
+    def reset(self, y0: Optional[np.ndarray] = None) -> None:
+        """
+        Start again from ``theta0`` (designed here, synchronously) and start the worker.
+
+        Parameters
+        ----------
+        y0 : numpy.ndarray, shape (4,), optional
+            First measurement; required when ``initial_estimate`` is ``'measurement'``.
+
+        Raises
+        ------
+        ParameterError
+            If ``y0`` is needed and missing, or the controller was closed.
+        RiccatiError
+            If the initial model has no stabilising Riccati solution.
+
+        """
+        if self._stopped:
+            raise ParameterError('the realtime controller was closed')
+        x_hat = self.control_path.initial_estimate(y0)
+        with self._lock:
+            with self._wake:
+                self._generation += 1
+                self._samples.clear()
+            design = self.design_path.reset()
+            self._design = design
+            self._model_key = design.theta.tolist()
+            self._latest = None
+            self.control_path.reset(x_hat)
+        if self._thread is None:
+            self._thread = threading.Thread(target=self._work, name='alqg-design',
+                                            daemon=True)
+            self._thread.start()
+
+    def step(self, y: np.ndarray, r: np.ndarray,
+             theta_true: Optional[np.ndarray] = None) -> ControllerStep:
+        """
+        Run the fast path of one step with the newest design; queue the sample for the worker.
+
+        Parameters
+        ----------
+        y : numpy.ndarray, shape (4,)
+            Measurement at ``t_k`` (wheel rates, torques).
+        r : numpy.ndarray, shape (2,)
+            Wheel-rate set-points at ``t_k`` in rad/s.
+        theta_true : numpy.ndarray, shape (3,), optional
+            True parameters; only the oracle adapter uses them.
+
+        Returns
+        -------
+        ControllerStep
+            The command; ``theta`` and the bound flags are the worker's newest,
+            ``design_step`` the step the acting design came from, the Riccati flags those of
+            designs finished since the previous step.
+
+        Raises
+        ------
+        ShapeError, NonFiniteError, InputTypeError
+            If an input has the wrong shape or is not finite (nothing is changed then).
+
+        """
+        y, r, theta_true = check_step_inputs(y, r, theta_true)
+        control = self.control_path
+        if not control.initialised:
+            self.reset(y)
+        design = self._design  # one read: gains and model of the same design
+        sample = (control.k, control.x_hat, y, control.u_prev, control.y_prev, theta_true)
+        latest = self._latest
+        if latest is None:
+            theta, at_lower, at_upper = design.theta, np.zeros(3, bool), np.zeros(3, bool)
+        else:
+            theta, at_lower, at_upper = latest
+        reported = (self.design_fallbacks, self.design_failures)
+        fallback = reported[0] > self._reported[0]
+        failed = reported[1] > self._reported[1]
+        self._reported = reported
+        result = control.act(design, y, r, theta, at_lower, at_upper, fallback, failed)
+        with self._wake:
+            self._samples.append(sample)
+            self._idle.clear()
+            self._wake.notify()
+        return result
+
+    def wait_idle(self, timeout: Optional[float] = None) -> bool:
+        """
+        Wait until the worker has adapted and designed for every queued sample (tests, tools).
+
+        Parameters
+        ----------
+        timeout : float, optional
+            Deadline in s (None: no deadline).
+
+        Returns
+        -------
+        bool
+            True if the worker is idle.
+
+        """
+        return self._idle.wait(timeout)
+
+    def close(self) -> None:
+        """Stop the worker thread (a design in progress finishes first)."""
+        with self._wake:
+            self._stopped = True
+            self._wake.notify()
+        if self._thread is not None:
+            self._thread.join()
+
+    # ---------------------------------------------------------------------------------------
+    def _work(self) -> None:
+        """Worker: adapt on every queued sample, design for the newest estimates, hand over."""
+        while True:
+            with self._wake:
+                while not self._samples and not self._stopped:
+                    self._idle.set()
+                    self._wake.wait()
+                if self._stopped:
+                    self._idle.set()
+                    return
+                batch = list(self._samples)
+                self._samples.clear()
+                generation = self._generation
+            self._adapt_and_design(batch, generation)
+
+    def _adapt_and_design(self, batch: list, generation: int) -> None:
+        """Adapt on ``batch`` in order, design for the new estimates and hand the design over."""
+        with self._lock:
+            if generation != self._generation:
+                return  # samples of a run that a reset ended
+            path = self.design_path
+            for k, x_hat, y, u_prev, y_prev, theta_true in batch:
+                output = path.adapt(k, x_hat, y, u_prev, y_prev, theta_true)
+            self._latest = (output.theta, output.at_lower, output.at_upper)
+            if output.theta.tolist() == self._model_key:
+                return
+            try:
+                design = path.design(batch[-1][0])
+            except RiccatiError:
+                self.design_failures += 1
+                return
+            self._model_key = design.theta.tolist()
+            self.designs += 1
+            self.design_fallbacks += int(design.fallback)
+            hook = self.design_hook
+            if hook is not None:
+                hook(design)
+            self._design = design  # the hand-over: one reference assignment

@@ -1,0 +1,98 @@
+"""The realtime controller node: every measurement gets its command while a design hangs."""
+
+import math
+import sys
+import threading
+
+from alqg_ros.core.design import INITIAL_DESIGN_STEP
+from alqg_ros.core.plant import Plant, PlantConfig
+from alqg_ros.core.realtime_controller import RealtimeController
+from alqg_ros.core.reference import SquareWave
+from alqg_ros.core.timebase import step_stamp_ns
+from alqg_ros.ros import conversions
+from alqg_ros.ros.controller_node import ControllerNode
+from alqg_ros.ros.qos import qos, topic
+import numpy as np
+import pytest
+from rclpy.node import Node
+from ros_helpers import overrides, ros_graph
+
+
+DT = 0.001
+STEPS = 40
+
+
+class _Driver(Node):
+    """Publishes measurements and set-points to the controller and collects its commands."""
+
+    def __init__(self, **kwargs):
+        """Create the endpoints."""
+        super().__init__('driver', **kwargs)
+        self.commands = []
+        self.sub = self.create_subscription(conversions.Float64MultiArray, topic('command'),
+                                            self.commands.append, qos('command'))
+        self.measurement = self.create_publisher(conversions.JointState, topic('joint_states'),
+                                                 qos('joint_states'))
+        self.reference = self.create_publisher(conversions.JointState, topic('reference'),
+                                               qos('reference'))
+
+    def ready(self):
+        """Return True once the controller is matched both ways."""
+        return (self.measurement.get_subscription_count() >= 1
+                and self.reference.get_subscription_count() >= 1
+                and self.sub.get_publisher_count() >= 1)
+
+
+@pytest.fixture
+def graph():
+    interval = sys.getswitchinterval()  # a realtime controller node lowers it for its process
+    try:
+        with ros_graph() as g:
+            yield g
+    finally:
+        sys.setswitchinterval(interval)
+
+
+def _measurements(n):
+    """Return plausible measurements: the truth under a fixed voltage pattern."""
+    plant = Plant(PlantConfig())
+    ys = []
+    for k in range(n):
+        ys.append(plant.measure())
+        plant.step([5.0 * math.sin(0.3 * k), 3.0])
+    return ys
+
+
+def test_realtime_node_commands_every_measurement_while_the_design_is_blocked(graph):
+    ctl = graph.add(ControllerNode(context=graph.context,
+                                   parameter_overrides=overrides({'mode': 'realtime'})))
+    assert isinstance(ctl.controller, RealtimeController)
+    release = threading.Event()
+    designing = threading.Event()
+
+    def slow_design(design):
+        designing.set()
+        release.wait(60.0)
+
+    ctl.controller.design_hook = slow_design
+    driver = graph.add(_Driver(context=graph.context))
+    try:
+        assert graph.spin_until(driver.ready)
+        wave = SquareWave()
+        for k, y in enumerate(_measurements(STEPS)):
+            stamp = step_stamp_ns(k, DT)
+            driver.reference.publish(conversions.joint_state_message(stamp, wave.value(k, DT),
+                                                                     ()))
+            driver.measurement.publish(conversions.state_message(stamp, y))
+            # one command per measurement, each before the next measurement is sent
+            assert graph.spin_until(lambda: len(driver.commands) == k + 1), k
+        assert designing.is_set()
+        assert ctl.last_step.design_step == INITIAL_DESIGN_STEP  # the blocked design never acted
+        assert ctl.counters['steps'] == STEPS
+        # behind from step 2 on (step 1 too if the worker had not finished step 0's sample)
+        assert STEPS - 2 <= ctl.counters['late_designs'] <= STEPS - 1
+        assert all(np.isfinite(msg.data).all() for msg in driver.commands)
+    finally:
+        release.set()
+    assert ctl.controller.wait_idle(60.0)
+    assert ctl.controller.design.source_step == STEPS - 1
