@@ -33,6 +33,18 @@ def realtime():
             controller.close()
 
 
+def _blocking_hook():
+    """Return a design hook that blocks until released, and its entered/release events."""
+    entered = threading.Event()
+    release = threading.Event()
+
+    def slow_design(design):
+        entered.set()
+        release.wait(DEADLINE)
+
+    return slow_design, entered, release
+
+
 def _closed_loop(controller, scenario, steps, after_step=None):
     """Run ``controller`` against the scenario's plant; return the ControllerSteps."""
     plant = Plant(scenario.plant)
@@ -62,13 +74,7 @@ def test_a_worker_that_keeps_pace_equals_a_design_delay_of_one_step_to_the_bit(r
 
 
 def test_commands_never_wait_for_a_design_that_does_not_finish(realtime):
-    release = threading.Event()
-    entered = threading.Event()
-
-    def slow_design(design):
-        entered.set()
-        release.wait(DEADLINE)
-
+    slow_design, entered, release = _blocking_hook()
     scenario = dataclasses.replace(load_scenario('adapted'), duration=0.2)
     controller = realtime(scenario.controller, design_hook=slow_design)
     done = []
@@ -97,13 +103,7 @@ def test_commands_never_wait_for_a_design_that_does_not_finish(realtime):
 
 
 def test_a_reset_waits_for_the_design_in_flight_then_starts_from_theta0(realtime):
-    release = threading.Event()
-    entered = threading.Event()
-
-    def slow_design(design):
-        entered.set()
-        release.wait(DEADLINE)
-
+    slow_design, entered, release = _blocking_hook()
     scenario = dataclasses.replace(load_scenario('adapted'), duration=0.02)
     controller = realtime(scenario.controller, design_hook=slow_design)
     steps = _closed_loop(controller, scenario, scenario.n_steps)

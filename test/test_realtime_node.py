@@ -1,11 +1,9 @@
 """The realtime controller node: every measurement gets its command while a design hangs."""
 
-import math
 import sys
 import threading
 
 from alqg_ros.core.design import INITIAL_DESIGN_STEP
-from alqg_ros.core.plant import Plant, PlantConfig
 from alqg_ros.core.realtime_controller import RealtimeController
 from alqg_ros.core.reference import SquareWave
 from alqg_ros.core.timebase import step_stamp_ns
@@ -54,13 +52,9 @@ def graph():
 
 
 def _measurements(n):
-    """Return plausible measurements: the truth under a fixed voltage pattern."""
-    plant = Plant(PlantConfig())
-    ys = []
-    for k in range(n):
-        ys.append(plant.measure())
-        plant.step([5.0 * math.sin(0.3 * k), 3.0])
-    return ys
+    """Return wheel rates and torques that wander around a working point."""
+    k = np.arange(n)[:, None]
+    return list(np.array([2.0, 1.5, 0.1, -0.1]) + 0.05 * np.sin(0.2 * k + np.arange(4)))
 
 
 def test_realtime_node_commands_every_measurement_while_the_design_is_blocked(graph):

@@ -332,14 +332,13 @@ def check_step_inputs(y: np.ndarray, r: np.ndarray,
     return y, r, theta_true
 
 
-class AdaptiveLqgController:
+class ControllerPaths:
     """
-    Kalman filter, adapter and re-solved LQR of the paper, advanced one step per call.
+    What both controllers share: a design path, a control path and the design that acts.
 
-    Each step adapts, designs the gains for the new estimates when they changed (the slow
-    path, :class:`~alqg_ros.core.design.DesignPath`) and acts with them (the fast path,
-    :class:`ControlPath`), in the paper's order; with ``config.design_delay = d`` a design
-    acts from ``d`` steps after the estimates it was made from.
+    :class:`AdaptiveLqgController` composes the paths per step;
+    :class:`alqg_ros.core.realtime_controller.RealtimeController` runs the design path in a
+    worker thread.
 
     Parameters
     ----------
@@ -357,12 +356,10 @@ class AdaptiveLqgController:
         self.control_path = ControlPath(self.config)
         self._design: Optional[ControllerDesign] = None
         self._model_key: Optional[list] = None
-        self._delay = self.config.design_delay
-        self._pending: Deque[Tuple[int, ControllerDesign]] = deque()
 
     @property
     def initialised(self) -> bool:
-        """Return True once :meth:`reset` has run (the first :meth:`step` runs it)."""
+        """Return True once ``reset`` has run (the first ``step`` runs it)."""
         return self.control_path.initialised
 
     @property
@@ -371,19 +368,46 @@ class AdaptiveLqgController:
         return self.control_path.k
 
     @property
-    def theta(self) -> np.ndarray:
-        """Return the current parameter estimates (a copy)."""
-        return self.design_path.theta
-
-    @property
     def design(self) -> Optional[ControllerDesign]:
-        """Return the design the next command uses (None before :meth:`reset`)."""
+        """Return the design the next command uses (None before ``reset``)."""
         return self._design
 
     @property
     def adapter(self) -> object:
         """Return the adapter object (for diagnostics such as the RLS covariance)."""
         return self.design_path.adapter
+
+    @property
+    def integral(self) -> np.ndarray:
+        """Return the integral of the wheel-rate error for the next step (a copy)."""
+        return self.control_path.integral
+
+
+class AdaptiveLqgController(ControllerPaths):
+    """
+    Kalman filter, adapter and re-solved LQR of the paper, advanced one step per call.
+
+    Each step adapts, designs the gains for the new estimates when they changed (the slow
+    path, :class:`~alqg_ros.core.design.DesignPath`) and acts with them (the fast path,
+    :class:`ControlPath`), in the paper's order; with ``config.design_delay = d`` a design
+    acts from ``d`` steps after the estimates it was made from.
+
+    Parameters
+    ----------
+    config : ControllerConfig
+        The configuration (checked on construction).
+
+    """
+
+    def __init__(self, config: Optional[ControllerConfig] = None) -> None:
+        super().__init__(config)
+        self._delay = self.config.design_delay
+        self._pending: Deque[Tuple[int, ControllerDesign]] = deque()
+
+    @property
+    def theta(self) -> np.ndarray:
+        """Return the current parameter estimates (a copy)."""
+        return self.design_path.theta
 
     def set_adapter(self, config: AdapterConfig) -> None:
         """
@@ -397,11 +421,6 @@ class AdaptiveLqgController:
         """
         self.design_path.set_adapter(config)
         self.config = self.design_path.config
-
-    @property
-    def integral(self) -> np.ndarray:
-        """Return the integral of the wheel-rate error for the next step (a copy)."""
-        return self.control_path.integral
 
     def reset(self, y0: Optional[np.ndarray] = None) -> None:
         """

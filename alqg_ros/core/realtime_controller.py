@@ -38,9 +38,9 @@ import threading
 from typing import Callable, Deque, Optional, Tuple
 
 from alqg_ros.core.adapters import AdapterConfig
-from alqg_ros.core.controller import check_step_inputs, ControllerStep, ControlPath
+from alqg_ros.core.controller import check_step_inputs, ControllerPaths, ControllerStep
 from alqg_ros.core.controller_config import ControllerConfig
-from alqg_ros.core.design import ControllerDesign, DesignPath
+from alqg_ros.core.design import ControllerDesign
 from alqg_ros.core.errors import ParameterError, RiccatiError
 import numpy as np
 
@@ -83,7 +83,7 @@ def bound_gil_wait(interval: float = REALTIME_SWITCH_INTERVAL) -> float:
     return sys.getswitchinterval()
 
 
-class RealtimeController:
+class RealtimeController(ControllerPaths):
     """
     Control law in the caller's thread, adapter and gain design in a worker thread.
 
@@ -105,18 +105,12 @@ class RealtimeController:
 
     def __init__(self, config: Optional[ControllerConfig] = None,
                  design_hook: Optional[DesignHook] = None) -> None:
-        self.config = config if config is not None else ControllerConfig()
-        if not isinstance(self.config, ControllerConfig):
-            raise ParameterError(
-                f'config must be a ControllerConfig, got {type(self.config).__name__}')
+        super().__init__(config)
         if self.config.design_delay:
             raise ParameterError(
                 f'design_delay must be 0 with the realtime controller (its delay is the '
                 f'design time), got {self.config.design_delay}')
-        self.design_path = DesignPath(self.config)
-        self.control_path = ControlPath(self.config)
         self.design_hook = design_hook
-        self._design: Optional[ControllerDesign] = None
         self._latest: Optional[Tuple[np.ndarray, np.ndarray, np.ndarray]] = None
         self._samples: Deque[Sample] = deque()
         self._wake = threading.Condition(threading.Lock())
@@ -126,7 +120,6 @@ class RealtimeController:
         self._thread: Optional[threading.Thread] = None
         self._idle = threading.Event()
         self._idle.set()
-        self._model_key: Optional[list] = None
         self.designs = 0
         self.design_fallbacks = 0
         self.design_failures = 0
@@ -134,37 +127,12 @@ class RealtimeController:
 
     # ---------------------------------------------------------------------------------------
     @property
-    def initialised(self) -> bool:
-        """Return True once :meth:`reset` has run (the first :meth:`step` runs it)."""
-        return self.control_path.initialised
-
-    @property
-    def k(self) -> int:
-        """Return the index of the next step."""
-        return self.control_path.k
-
-    @property
     def theta(self) -> np.ndarray:
         """Return the newest estimates the worker has produced (a copy)."""
         latest = self._latest
         if latest is None:
             return self.config.theta0.copy()
         return latest[0].copy()
-
-    @property
-    def design(self) -> Optional[ControllerDesign]:
-        """Return the design the next command uses (None before :meth:`reset`)."""
-        return self._design
-
-    @property
-    def adapter(self) -> object:
-        """Return the adapter object (the worker updates it)."""
-        return self.design_path.adapter
-
-    @property
-    def integral(self) -> np.ndarray:
-        """Return the integral of the wheel-rate error for the next step (a copy)."""
-        return self.control_path.integral
 
     @property
     def pending_samples(self) -> int:
