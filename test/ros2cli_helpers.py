@@ -15,10 +15,10 @@ the test's own :class:`ros_helpers.RosGraph`)::
 
 Every command runs with the domain id, localhost discovery, the venv on ``AMENT_PREFIX_PATH``
 and ``ROS_DISTRO``, in its own session (so a timeout or :meth:`Ros2Process.stop` reaches the
-whole process tree: ``ros2 run`` does not forward signals to its child), with ``--no-daemon``
-added to the commands that offer it. On leaving, every started process is stopped and a daemon
-that some command started on the domain anyway (``ros2 doctor``, ``ros2 topic pub``...) is shut
-down.
+whole process tree: ``ros2 run`` does not forward signals to its child), with ``--no-daemon
+--spin-time DEFAULT_SPIN_TIME`` added to the commands that offer them. On leaving, every
+started process is stopped and a daemon that some command started on the domain anyway
+(``ros2 doctor``, a command run with ``no_daemon=False``) is shut down.
 """
 
 import contextlib
@@ -45,6 +45,9 @@ NO_DAEMON_VERBS = frozenset([
     ('service', 'info'), ('service', 'list'),
     ('topic', 'echo'), ('topic', 'find'), ('topic', 'info'), ('topic', 'list'), ('topic', 'type'),
 ])
+#: Discovery time of those commands without a daemon: ros2cli's default, 0.5 s, is too short
+#: for a fresh participant on a loaded machine ("Node not found").
+DEFAULT_SPIN_TIME = 3.0
 #: The ros2cli daemon of domain ``d`` listens on ``127.0.0.1:DAEMON_BASE_PORT + d``.
 DAEMON_BASE_PORT = 11511
 
@@ -117,9 +120,10 @@ def ros2_environment(domain_id: int, extra: Optional[Mapping[str, str]] = None
     return env
 
 
-def ros2_arguments(args: Sequence[str], no_daemon: bool = True) -> List[str]:
+def ros2_arguments(args: Sequence[str], no_daemon: bool = True,
+                   spin_time: float = DEFAULT_SPIN_TIME) -> List[str]:
     """
-    Return ``args`` with ``--no-daemon`` after the verb where the command offers it.
+    Return ``args`` with ``--no-daemon --spin-time S`` after the verb where the command has them.
 
     Parameters
     ----------
@@ -127,6 +131,9 @@ def ros2_arguments(args: Sequence[str], no_daemon: bool = True) -> List[str]:
         The arguments after ``ros2`` (``['topic', 'echo', '/clock', '--once']``).
     no_daemon : bool
         False to leave the arguments as they are.
+    spin_time : float
+        Seconds the command's own node discovers the graph before it asks (``--spin-time``;
+        ignored where ``args`` already has one).
 
     Returns
     -------
@@ -135,8 +142,11 @@ def ros2_arguments(args: Sequence[str], no_daemon: bool = True) -> List[str]:
 
     """
     args = [str(arg) for arg in args]
-    if no_daemon and tuple(args[:2]) in NO_DAEMON_VERBS and '--no-daemon' not in args:
-        args.insert(2, '--no-daemon')
+    if no_daemon and tuple(args[:2]) in NO_DAEMON_VERBS:
+        added = [] if '--no-daemon' in args else ['--no-daemon']
+        if '--spin-time' not in args:
+            added += ['--spin-time', str(spin_time)]
+        args[2:2] = added
     return args
 
 

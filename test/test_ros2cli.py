@@ -21,8 +21,8 @@ def console_scripts() -> set:
 
 
 def test_ros2_arguments_add_no_daemon_only_where_the_verb_offers_it():
-    assert ros2_arguments(['topic', 'echo', '/clock', '--once']) == [
-        'topic', 'echo', '--no-daemon', '/clock', '--once']
+    assert ros2_arguments(['topic', 'echo', '/clock', '--once'], spin_time=2.0) == [
+        'topic', 'echo', '--no-daemon', '--spin-time', '2.0', '/clock', '--once']
     assert ros2_arguments(['topic', 'pub', '/x', 'std_msgs/msg/Empty']) == [
         'topic', 'pub', '/x', 'std_msgs/msg/Empty']
     assert ros2_arguments(['param', 'get', '/n', 'p', '--no-daemon']).count('--no-daemon') == 1
