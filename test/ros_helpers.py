@@ -2,7 +2,7 @@
 Helpers of the rclpy tests: private contexts on reserved domain ids, spinning until a condition.
 
 Every graph gets a private :class:`rclpy.context.Context` initialised on a domain id reserved
-with :func:`alqg_ros.ros.domain.reserve_domain_id` (a lock file per id, so concurrent test
+with :func:`alqg_ros.ros.domain.reserve_domain_id` (domain_coordinator, so concurrent test
 processes of this project never share a domain), with discovery kept on localhost.
 """
 

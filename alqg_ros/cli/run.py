@@ -23,7 +23,7 @@ and passed to every node with ``--ros-args --params-file``; a user ``--params-fi
 after it and overrides it.
 
 Domain id: ``--domain-id``, else ``ROS_DOMAIN_ID``, else one reserved with
-:func:`alqg_ros.ros.domain.reserve_domain_id` (a lock file per id; see that module for why
+:func:`alqg_ros.ros.domain.reserve_domain_id` (domain_coordinator; see that module for why
 probing is not used). Discovery stays on localhost unless ``ROS_AUTOMATIC_DISCOVERY_RANGE`` is
 set.
 

@@ -1,36 +1,47 @@
 """
-Picking a ROS domain id that no other graph of this machine uses.
+Picking a ROS domain id that no other graph of this machine uses, as launch_testing does.
 
 Probing the network for other DDS participants in a domain is slow and unreliable, so the
-method is cooperative: every process of this project that needs a private domain takes an
-exclusive, non-blocking ``flock`` on ``<tmpdir>/alqg_ros_domains/<id>.lock`` and keeps it for as
-long as it uses the domain (the operating system drops it when the process exits, even after a
-crash). The search starts at a hash of the process id, so concurrent processes rarely contend.
-Ids 1..200 are used (0 is the ROS default that people's own graphs sit on; Fast DDS allows up
-to 232). Graphs started by other tools are not detected: set ``ROS_DOMAIN_ID`` or
-``--domain-id`` to choose explicitly.
+method is cooperative and shared with the ROS 2 tools: ``domain_coordinator`` (the package
+launch_testing and ros2's own tests use) reserves id ``d`` by binding a TCP socket to port
+``32768 + d``; whoever holds the bound socket owns the id, and the operating system frees it
+when the socket is closed or the process dies, even after a crash. No file is created, so
+nothing can be planted in a shared directory. Ids are 1..100, as domain_coordinator hands them
+out: 0 is the ROS default that people's own graphs sit on, and above 101 the DDS ports
+(``7400 + 250 d`` and up) would reach Linux's ephemeral range (32768 and up). The search starts
+at a hash of the process id, so concurrent processes rarely contend. Graphs of tools that do
+not use domain_coordinator are not detected: set ``ROS_DOMAIN_ID`` or ``--domain-id`` to
+choose explicitly.
 """
 
-import fcntl
+import contextlib
 import os
-import tempfile
-from typing import Dict, Optional
+from typing import Callable, Dict, Optional
 
 from alqg_ros.core.errors import ParameterError
+import domain_coordinator
+from domain_coordinator.impl import PORT_BASE
 
 
-#: Domain ids this module hands out.
+#: Domain ids this module hands out (domain_coordinator's range).
 FIRST_ID = 1
-LAST_ID = 200
+LAST_ID = 100
+#: Id ``d`` is held by the socket bound to this port plus ``d`` (domain_coordinator's base).
+RESERVATION_PORT_BASE = PORT_BASE
 
-_held: Dict[int, int] = {}
+_held: Dict[int, contextlib.AbstractContextManager] = {}
 
 
-def _lock_dir() -> str:
-    """Return (and create) the directory of the lock files."""
-    path = os.path.join(tempfile.gettempdir(), 'alqg_ros_domains')
-    os.makedirs(path, exist_ok=True)
-    return path
+def _selector(start: int) -> Callable[[], int]:
+    """Return a domain_coordinator selector that walks ``FIRST_ID..LAST_ID`` from ``start``."""
+    span = LAST_ID - FIRST_ID + 1
+    state = {'offset': 0}
+
+    def select() -> int:
+        domain = FIRST_ID + (start + state['offset']) % span
+        state['offset'] += 1
+        return domain
+    return select
 
 
 def reserve_domain_id(seed: Optional[int] = None) -> int:
@@ -45,7 +56,8 @@ def reserve_domain_id(seed: Optional[int] = None) -> int:
     Returns
     -------
     int
-        A domain id in ``[FIRST_ID, LAST_ID]`` whose lock this process now holds.
+        A domain id in ``[FIRST_ID, LAST_ID]`` that this process now holds (its port
+        ``RESERVATION_PORT_BASE + id`` is bound) until :func:`release_domain_id`.
 
     Raises
     ------
@@ -55,21 +67,16 @@ def reserve_domain_id(seed: Optional[int] = None) -> int:
     """
     span = LAST_ID - FIRST_ID + 1
     start = (os.getpid() if seed is None else seed) * 7919 % span
-    directory = _lock_dir()
-    for offset in range(span):
-        domain = FIRST_ID + (start + offset) % span
-        if domain in _held:
-            continue
-        fd = os.open(os.path.join(directory, f'{domain}.lock'), os.O_CREAT | os.O_RDWR, 0o666)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
-            continue
-        _held[domain] = fd
-        return domain
-    raise ParameterError(f'every ROS domain id {FIRST_ID}..{LAST_ID} is reserved by another '
-                         f'alqg_ros process; set ROS_DOMAIN_ID or --domain-id')
+    reservation = domain_coordinator.domain_id(_selector(start))
+    try:
+        domain = reservation.__enter__()
+    except RuntimeError as error:
+        raise ParameterError(
+            f'every ROS domain id {FIRST_ID}..{LAST_ID} is reserved (ports '
+            f'{RESERVATION_PORT_BASE + FIRST_ID}..{RESERVATION_PORT_BASE + LAST_ID} are bound by '
+            f'domain_coordinator users); set ROS_DOMAIN_ID or --domain-id') from error
+    _held[domain] = reservation
+    return domain
 
 
 def release_domain_id(domain: int) -> None:
@@ -82,7 +89,6 @@ def release_domain_id(domain: int) -> None:
         The id (ignored if this process does not hold it).
 
     """
-    fd = _held.pop(domain, None)
-    if fd is not None:
-        fcntl.flock(fd, fcntl.LOCK_UN)
-        os.close(fd)
+    reservation = _held.pop(domain, None)
+    if reservation is not None:
+        reservation.__exit__(None, None, None)
