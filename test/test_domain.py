@@ -8,7 +8,7 @@ from typing import Iterator
 from alqg_ros.ros.domain import FIRST_ID, LAST_ID, release_domain_id, reserve_domain_id
 
 
-HOLDER = '''
+HOLDER = """
 import sys
 import domain_coordinator
 wanted = int(sys.argv[1])
@@ -18,12 +18,12 @@ try:
         sys.stdin.read()
 except RuntimeError:
     print('refused', flush=True)
-'''
+"""
 
 
 @contextlib.contextmanager
 def held_elsewhere(domain: int = 0) -> Iterator[str]:
-    """Ask another process to take ``domain`` (0: any) with domain_coordinator; yield its answer."""
+    """Ask another process to take ``domain`` (0: any) with domain_coordinator; yield the reply."""
     holder = subprocess.Popen([sys.executable, '-c', HOLDER, str(domain)],
                               stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
     try:
