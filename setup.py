@@ -18,6 +18,7 @@ CONSOLE_SCRIPTS = [
     'controller = alqg_ros.ros.controller_node:main',
     'reference = alqg_ros.ros.reference_node:main',
     'recorder = alqg_ros.ros.recorder_node:main',
+    'graph = alqg_ros.ros.graph_process:main',
     'alqg = alqg_ros.cli.main:main',
 ]
 # What <prefix>/lib/alqg_ros/<exe> runs in a wheel install: the console script of the same name

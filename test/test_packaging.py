@@ -10,7 +10,7 @@ import pytest
 
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-EXECUTABLES = ('plant', 'controller', 'reference', 'recorder', 'alqg')
+EXECUTABLES = ('plant', 'controller', 'reference', 'recorder', 'graph', 'alqg')
 IGNORED = ('.venv', '.git', 'build', 'install', 'log', 'out', '__pycache__', '*.egg-info',
            '.pytest_cache', '.hypothesis', 'bags')
 

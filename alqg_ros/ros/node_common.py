@@ -205,18 +205,47 @@ def run_node(factory: Callable[..., Any], argv: Optional[Sequence[str]] = None,
         0 on a clean stop, 2 on a configuration error, 1 on any other failure.
 
     """
+    return run_nodes([factory], argv, [node_name],
+                     None if done is None else (lambda nodes: done(nodes[0])))
+
+
+def run_nodes(factories: Sequence[Callable[..., Any]], argv: Optional[Sequence[str]] = None,
+              node_names: Sequence[str] = ('node',),
+              done: Optional[Callable[[List[Any]], bool]] = None) -> int:
+    """
+    Run nodes in this process on one executor until SIGINT/SIGTERM (or until ``done(nodes)``).
+
+    Parameters
+    ----------
+    factories : sequence of callable
+        Build the nodes, in this order: ``factory(context=...)``.
+    argv : sequence of str, optional
+        Command line (default ``sys.argv``); ROS arguments are passed to rclpy (a params file
+        applies to every node whose name it names, and ``/**`` to all).
+    node_names : sequence of str
+        Names used in error messages and to check ``--params-file`` arguments.
+    done : callable, optional
+        Predicate on the list of nodes; the process exits 0 once it is true.
+
+    Returns
+    -------
+    int
+        0 on a clean stop, 2 on a configuration error, 1 on any other failure.
+
+    """
     import rclpy
     from rclpy.context import Context
     from rclpy.executors import ExternalShutdownException
 
     from alqg_ros.ros.parameters import check_params_file, params_files_from_args
 
+    label = '+'.join(node_names)
     args: List[str] = list(sys.argv if argv is None else argv)
     try:
         for path in params_files_from_args(args):
-            check_params_file(path, [node_name])
+            check_params_file(path, list(node_names))
     except AlqgError as error:
-        print(f'{node_name}: refused: {error}', file=sys.stderr)
+        print(f'{label}: refused: {error}', file=sys.stderr)
         return 2
     context = Context()
     rclpy.init(args=args, context=context, signal_handler_options=rclpy.SignalHandlerOptions.NO)
@@ -227,30 +256,32 @@ def run_node(factory: Callable[..., Any], argv: Optional[Sequence[str]] = None,
 
     signal.signal(signal.SIGINT, _stop)
     signal.signal(signal.SIGTERM, _stop)
-    node = None
+    nodes: List[Any] = []
     executor = None
     code = 0
     try:
         try:
-            node = factory(context=context)
+            for factory in factories:
+                nodes.append(factory(context=context))
         except AlqgError as error:
-            print(f'{node_name}: refused: {error}', file=sys.stderr)
+            print(f'{label}: refused: {error}', file=sys.stderr)
             return 2
         executor = make_executor(context)
-        executor.add_node(node)
-        spin_until_stopped(executor, node, lambda: stopping['flag'] or (
-            done is not None and done(node)))
+        for node in nodes:
+            executor.add_node(node)
+        spin_until_stopped(executor, nodes[0], lambda: stopping['flag'] or (
+            done is not None and done(nodes)))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as error:  # a node must say why it died, then exit non-zero
-        print(f'{node_name}: failed: {type(error).__name__}: {error}', file=sys.stderr)
+        print(f'{label}: failed: {type(error).__name__}: {error}', file=sys.stderr)
         code = 1
     finally:
-        if node is not None:
+        for node in nodes:
             flush_publishers(node)
         if executor is not None:
             executor.shutdown()
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()
         if context.ok():
             rclpy.shutdown(context=context)
