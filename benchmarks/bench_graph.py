@@ -1,25 +1,31 @@
 r"""
-Speed of the ROS graph: lockstep steps/s and realtime command latency, beside rclpy ping-pong.
+Speed of the ROS graph against its limits: every figure beside its limit, as a ratio.
 
-Prints, all measured in the same run on the same machine (figures on a shared machine are
-noisy: compare the ratios of one run):
+One run measures, interleaved over ``--repeats`` rounds (every configuration once per round, so
+a load change on a shared machine hits all of them alike), and prints the median (min-max):
 
-1. bare rclpy ping-pong (one Float64MultiArray each way) in one process and across two
-   processes, for the chosen executor and for SingleThreadedExecutor, and once more with
-   serialised bytes both ways (raw subscriptions, ``publish(bytes)``), as the graph's per-step
-   topics now travel;
-2. lockstep steps/s of the graph (plant, controller, reference) in one process and with each
-   node in its own process, for scenarios with and without adaptation (the adapted ones
-   re-solve two Riccati equations per step), without and with the entry script's monitor:
-   the median (min-max) of ``--repeats`` interleaved runs;
-3. realtime at 1 kHz over ``--realtime-duration`` s (multi-process): the share of late commands
-   (no new command by the next tick, so the old one is held), missed ones, and the p50/p99 of
-   the command latency (publish of step k -> arrival of its command at the plant).
+1. the limits: raw-bytes rclpy ping-pong (one ``Float64MultiArray`` each way, serialised, as the
+   graph's per-step topics travel) in one process and across two, and the core alone
+   (``run_offline``, no ROS); a lockstep step is one round trip plus one core step, so its
+   serial limit is ``1 / (1 / round_trips + 1 / core_steps)`` per second;
+2. lockstep steps/s of the graph (plant, controller, reference; no monitor) in one process and
+   with each node in its own process, ``known`` and ``adapted``, as a share of that limit
+   (targets: ``adapted`` >= 60 % across processes, >= 70 % in one process);
+3. realtime at 1 kHz, ``adapted`` (the design beside the control law), across processes and in
+   one process: the share of periods with a new command (on time), held (late), at 0 V
+   (missed), and the p99 of the command latency (publish of step k -> its command at the plant)
+   (targets: >= 99 % on time, no period at 0 V, p99 < 1 ms across processes; >= 99.9 % on time
+   in one process);
+4. offline tracking with the design acting ``d`` steps late (``design_delay``, the model of the
+   realtime design) against the per-step design: RMS tracking error ratio (target <= 1.05 at
+   the delay realtime has, one step).
 
-Run::
+The summary at the end has one line per target: figure, limit, ratio, met or not.
+
+Run (``--quick``: short runs, one round, under 2 minutes on an idle 2-core machine)::
 
     OPENBLAS_NUM_THREADS=1 AMENT_PREFIX_PATH=$PWD/.venv PYTHONPATH=$PWD \\
-        .venv/bin/python benchmarks/bench_graph.py [--quick]
+        .venv/bin/python benchmarks/bench_graph.py [--quick] [--repeats N]
 
 """
 
@@ -34,6 +40,7 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from typing import Dict, List, Optional
 
@@ -184,9 +191,9 @@ def offline_steps_per_second(name: str, duration: float) -> float:
 # lockstep graph
 # --------------------------------------------------------------------------------------------
 
-def lockstep_in_process(name: str, duration: float, executor_kind: str,
-                        monitor: bool) -> Dict[str, float]:
-    """Return steps/s of the in-process graph (plant start to last command)."""
+def graph_in_process(name: str, duration: float, executor_kind: str, monitor: bool = False,
+                     mode: str = 'lockstep') -> Dict[str, object]:
+    """Run the graph in this process; return steps/s (plant start to end) and plant figures."""
     from rclpy.parameter import Parameter
 
     from alqg_ros.ros.controller_node import ControllerNode
@@ -196,7 +203,8 @@ def lockstep_in_process(name: str, duration: float, executor_kind: str,
 
     scenario = dataclasses.replace(load_scenario(name), duration=duration)
     values = scenario_parameters(scenario)
-    values['plant']['expected_subscribers'] = 1 + int(monitor)
+    values['plant'].update({'expected_subscribers': 1 + int(monitor), 'mode': mode})
+    values['controller']['mode'] = mode
     domain = reserve_domain_id()
     context = Context()
     rclpy.init(context=context, domain_id=domain)
@@ -211,6 +219,7 @@ def lockstep_in_process(name: str, duration: float, executor_kind: str,
     def params(node):
         return [Parameter(k, value=v) for k, v in values[node].items()]
 
+    interval = sys.getswitchinterval()  # a realtime controller lowers it for the process
     try:
         if monitor:
             add(GraphMonitor(scenario.dt, context=context))
@@ -218,15 +227,25 @@ def lockstep_in_process(name: str, duration: float, executor_kind: str,
         add(ControllerNode(context=context, parameter_overrides=params('controller')))
         plant = add(PlantNode(context=context, parameter_overrides=params('plant')))
         _spin_until(executor, lambda: plant.started, 60.0)
-        _spin_until_fast(executor, plant, lambda: plant.done, 600.0)
+        cpu_start = time.process_time()
+        _spin_until_fast(executor, plant, lambda: plant.done, 600.0 + 5 * duration)
+        cpu = time.process_time() - cpu_start
         elapsed = plant.finished_at - plant.started_at
-        return {'steps_per_s': plant.plant.k / elapsed, 'steps': plant.plant.k}
+        result: Dict[str, object] = {'steps_per_s': plant.plant.k / elapsed,
+                                     'steps': plant.plant.k,
+                                     'cpu_us_per_step': {'process': cpu / plant.plant.k * 1e6}}
+        result.update(plant.counters)
+        latency = plant.latency_percentiles()
+        result['latency_p50_ms'] = latency['p50'] * 1e3
+        result['latency_p99_ms'] = latency['p99'] * 1e3
+        return result
     finally:
         executor.shutdown()
         for node in nodes:
             node.destroy_node()
         rclpy.shutdown(context=context)
         release_domain_id(domain)
+        sys.setswitchinterval(interval)
 
 
 _STAMP = re.compile(r'\[(\d+\.\d+)\] \[plant\]: (starting|run complete)')
@@ -251,14 +270,30 @@ def graph_processes(name: str, duration: float, mode: str,
                                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                         text=True)
                  for node in ('reference', 'controller')}
+        # as alqg run: the plant starts once controller and reference are on the graph, so that
+        # the first periods do not count a controller still starting up
+        _wait_for_upstream(domain, 120.0)
         plant = subprocess.Popen(node_command('plant', [path]), env=env,
                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         monitor_ctx = None
+        pids = {'plant': plant.pid, **{node: proc.pid for node, proc in procs.items()}}
+        cpu: Dict[str, Dict[str, float]] = {}
+        killer = threading.Timer(600 + duration * 5, plant.kill)
+        killer.start()
         try:
             if monitor:
                 monitor_ctx = _monitor_in_background(domain, scenario.dt)
-            output = plant.communicate(timeout=600 + duration * 5)[0]
+            lines = []
+            for line in plant.stdout:  # read as it comes, to take CPU times at start and end
+                lines.append(line)
+                if '[plant]: starting' in line:
+                    cpu['start'] = _cpu_seconds(pids)
+                elif '[plant]: run complete' in line:
+                    cpu['end'] = _cpu_seconds(pids)
+            plant.wait()
+            output = ''.join(lines)
         finally:
+            killer.cancel()
             for proc in procs.values():
                 proc.send_signal(2)
             for proc in procs.values():
@@ -281,7 +316,42 @@ def graph_processes(name: str, duration: float, mode: str,
     result.update(counters)
     result['latency_p50_ms'] = float(counts.group(3))
     result['latency_p99_ms'] = float(counts.group(4))
+    if 'start' in cpu and 'end' in cpu:
+        result['cpu_us_per_step'] = {node: (cpu['end'][node] - cpu['start'][node]) / steps * 1e6
+                                     for node in pids}
     return result
+
+
+def _cpu_seconds(pids: Dict[str, int]) -> Dict[str, float]:
+    """Return the CPU time (user + system, all threads) of each process so far, in s."""
+    tick = os.sysconf('SC_CLK_TCK')
+    out = {}
+    for node, pid in pids.items():
+        try:
+            fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+            out[node] = (int(fields[11]) + int(fields[12])) / tick  # utime, stime
+        except (OSError, IndexError, ValueError):
+            out[node] = float('nan')
+    return out
+
+
+def _wait_for_upstream(domain: int, timeout: float) -> bool:
+    """Wait until the controller and the reference publish and subscribe on ``domain``."""
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    executor = make_executor(context, 'events')
+    node = Node('bench_probe', context=context)
+    executor.add_node(node)
+    try:
+        return _spin_until(executor, lambda: (
+            node.count_publishers('/alqg/reference') >= 1
+            and node.count_publishers('/alqg/command') >= 1
+            and node.count_subscribers('/alqg/joint_states') >= 1
+            and node.count_subscribers('/clock') >= 1), timeout)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
 
 
 def _monitor_in_background(domain: int, dt: float):
@@ -330,8 +400,34 @@ def _machine() -> str:
             f'load average {load[0]:.2f} at start')
 
 
+def tracking_rms(name: str, duration: float, design_delay: int) -> float:
+    """Return the offline RMS tracking error of ``name`` with the design ``design_delay`` late."""
+    from alqg_ros.core.metrics import compute_metrics
+    from alqg_ros.core.simulation import run_offline
+    scenario = dataclasses.replace(load_scenario(name), duration=duration)
+    scenario = dataclasses.replace(scenario, controller=dataclasses.replace(
+        scenario.controller, design_delay=design_delay))
+    return compute_metrics(run_offline(scenario))['rms_tracking_error']
+
+
+def serial_limit(round_trips_per_s: float, core_steps_per_s: float) -> float:
+    """Return the steps/s of a strictly serial step: one round trip plus one core step."""
+    return 1.0 / (1.0 / round_trips_per_s + 1.0 / core_steps_per_s)
+
+
+def _median(values: List[float]) -> float:
+    return statistics.median(values) if values else float('nan')
+
+
+def _spread(values: List[float], fmt: str = '{:.0f}') -> str:
+    if not values:
+        return 'failed'
+    return (f'{fmt.format(_median(values))} ({fmt.format(min(values))}-'
+            f'{fmt.format(max(values))}, n={len(values)})')
+
+
 def main(argv: Optional[List[str]] = None) -> int:
-    """Run the benchmark and print its figures."""
+    """Run the benchmark and print its figures beside their limits."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--pong', default=None, help=argparse.SUPPRESS)
     parser.add_argument('--raw', action='store_true', help=argparse.SUPPRESS)
@@ -339,66 +435,133 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('--duration', type=float, default=2.0,
                         help='simulated s of each lockstep run (default 2)')
     parser.add_argument('--realtime-duration', type=float, default=10.0,
-                        help='s of the 1 kHz realtime run (default 10)')
+                        help='s of each 1 kHz realtime run (default 10)')
     parser.add_argument('--round-trips', type=int, default=5000)
     parser.add_argument('--repeats', type=int, default=3,
-                        help='interleaved repetitions of each lockstep run (default 3)')
+                        help='interleaved rounds of every configuration (default 3)')
+    parser.add_argument('--monitor', action='store_true',
+                        help="also lockstep with the entry script's monitor (no target)")
     parser.add_argument('--quick', action='store_true',
-                        help='short runs (0.5 s lockstep, 2 s realtime, 2000 round trips)')
+                        help='one round of short runs (0.5 s lockstep, 3 s realtime, 2000 '
+                             'round trips): every target in under 2 minutes')
     args = parser.parse_args(argv)
     if args.pong:
         return _pong_main(args.pong, args.raw)
     if args.quick:
-        args.duration, args.realtime_duration, args.round_trips = 0.5, 2.0, 2000
+        args.duration, args.realtime_duration, args.round_trips = 0.5, 3.0, 2000
         args.repeats = 1
     print(f'machine: {_machine()}')
-    print(f'executor: {args.executor}; lockstep runs of {args.duration:g} s '
-          f'({step_count(args.duration, 0.001)} steps)')
-    for kind in dict.fromkeys((args.executor, 'single')):
-        one = ping_pong(args.round_trips, kind, False)
-        two = ping_pong(args.round_trips, kind, True)
-        print(f'ping-pong {kind:6s}: in-process {one:8.0f} round trips/s, '
-              f'multi-process {two:8.0f} round trips/s')
-    # the graph publishes bytes and reads raw subscriptions on its per-step topics
-    one = ping_pong(args.round_trips, args.executor, False, raw=True)
-    two = ping_pong(args.round_trips, args.executor, True, raw=True)
-    print(f'ping-pong {args.executor:6s} raw bytes: in-process {one:8.0f} round trips/s, '
-          f'multi-process {two:8.0f} round trips/s')
-    for name in ('known', 'adapted'):
-        print(f'offline core (run_offline, no ROS) {name:8s}: '
-              f'{offline_steps_per_second(name, args.duration):7.0f} steps/s')
-    # lockstep: the configurations interleaved, --repeats times; median (min-max) of each
-    configs = [(name, where, monitor) for name in ('known', 'adapted')
-               for where in ('in-process', 'multi-process') for monitor in (False, True)]
-    rates: Dict[tuple, List[float]] = {config: [] for config in configs}
-    for _ in range(args.repeats):
-        for config in configs:
-            name, where, monitor = config
+    print(f'executor: {args.executor}; {args.repeats} interleaved round(s); lockstep runs of '
+          f'{args.duration:g} s ({step_count(args.duration, 0.001)} steps), realtime runs of '
+          f'{args.realtime_duration:g} s')
+    samples: Dict[str, List[float]] = {}
+    realtime: Dict[str, List[Dict[str, object]]] = {'multi-process': [], 'in-process': []}
+
+    def add(key: str, value: float) -> None:
+        samples.setdefault(key, []).append(value)
+
+    lockstep = [(name, where, monitor) for name in ('known', 'adapted')
+                for where in ('in-process', 'multi-process')
+                for monitor in ((False, True) if args.monitor else (False,))]
+    for round_index in range(args.repeats):
+        add('pp in-process', ping_pong(args.round_trips, args.executor, False, raw=True))
+        add('pp multi-process', ping_pong(args.round_trips, args.executor, True, raw=True))
+        for name in ('known', 'adapted'):
+            add(f'core {name}', offline_steps_per_second(name, args.duration))
+        for name, where, monitor in lockstep:
             if where == 'in-process':
-                result = lockstep_in_process(name, args.duration, args.executor, monitor)
+                result = graph_in_process(name, args.duration, args.executor, monitor)
             else:
                 result = graph_processes(name, args.duration, 'lockstep', monitor)
             if 'error' in result:
                 print(f'lockstep {where} {name}: failed: {result["error"]}')
                 continue
-            rates[config].append(result['steps_per_s'])
-    for (name, where, monitor), values in rates.items():
-        if values:
-            print(f'lockstep {where:13s} {name:8s} monitor={str(monitor):5s}: '
-                  f'{statistics.median(values):7.0f} steps/s (median of {len(values)}, '
-                  f'{min(values):.0f}-{max(values):.0f})')
+            key = f'lockstep {where} {name}' + (' monitor' if monitor else '')
+            add(key, result['steps_per_s'])
+            for node, us in result.get('cpu_us_per_step', {}).items():
+                add(f'{key} cpu {node}', us)
+        for where in ('multi-process', 'in-process'):
+            if where == 'in-process':
+                result = graph_in_process('adapted', args.realtime_duration, args.executor,
+                                          mode='realtime')
+            else:
+                result = graph_processes('adapted', args.realtime_duration, 'realtime')
+            if 'error' in result:
+                print(f'realtime {where}: failed: {result["error"]}')
+                continue
+            realtime[where].append(result)
+        print(f'round {round_index + 1}/{args.repeats} done, load average '
+              f'{os.getloadavg()[0]:.2f}', flush=True)
+    delays = (0, 1, 2, 5, 10)
+    rms = {d: tracking_rms('adapted', 1.0, d) for d in delays}
+
+    print('\nlimits')
+    print(f'  raw ping-pong, one process        {_spread(samples["pp in-process"])} round trips/s')
+    print(f'  raw ping-pong, two processes      {_spread(samples["pp multi-process"])} '
+          f'round trips/s')
     for name in ('known', 'adapted'):
-        result = graph_processes(name, args.realtime_duration, 'realtime')
-        if 'error' in result:
-            print(f'realtime multi-process {name}: failed: {result["error"]}')
-            continue
-        steps = result['steps']
-        print(f'realtime 1 kHz multi-process {name:8s} over {args.realtime_duration:g} s: '
-              f'on time {result["commands_applied"] / steps:6.1%}, late (held) '
-              f'{result["commands_late"] / steps:6.1%}, missed (0 V) '
-              f'{result["commands_missed"] / steps:6.1%}, rejected '
-              f'{result["commands_rejected"]}; command latency p50 '
-              f'{result["latency_p50_ms"]:.3f} ms, p99 {result["latency_p99_ms"]:.3f} ms')
+        print(f'  core alone, {name:8s}              {_spread(samples[f"core {name}"])} steps/s')
+    limit = {}
+    for where, pp in (('in-process', 'pp in-process'), ('multi-process', 'pp multi-process')):
+        for name in ('known', 'adapted'):
+            limit[where, name] = serial_limit(_median(samples[pp]),
+                                              _median(samples[f'core {name}']))
+            print(f'  serial limit {where:13s} {name:8s} {limit[where, name]:7.0f} steps/s')
+    print('\nlockstep (steps/s, share of the serial limit)')
+    for name, where, monitor in lockstep:
+        key = f'lockstep {where} {name}' + (' monitor' if monitor else '')
+        values = samples.get(key, [])
+        share = _median(values) / limit[where, name]
+        print(f'  {key:40s} {_spread(values)}  {share:6.1%} of {limit[where, name]:.0f}')
+        nodes = ('process', 'plant', 'controller', 'reference')
+        cpu = {node: _median(samples[f'{key} cpu {node}']) for node in nodes
+               if f'{key} cpu {node}' in samples}
+        if cpu and values:
+            print(f'    per step: wall {1e6 / _median(values):.0f} us; CPU ' + ', '.join(
+                f'{node} {us:.0f} us' for node, us in cpu.items()))
+    print('\nrealtime 1 kHz, adapted (design beside the control law)')
+    for where, runs in realtime.items():
+        for run in runs:
+            steps = run['steps']
+            print(f'  {where:13s}: on time {run["commands_applied"] / steps:7.2%}, late (held) '
+                  f'{run["commands_late"] / steps:6.2%}, missed (0 V) {run["commands_missed"]}, '
+                  f'latency p50 {run["latency_p50_ms"]:.3f} ms, p99 '
+                  f'{run["latency_p99_ms"]:.3f} ms')
+    print('\noffline tracking, adapted, 1 s: RMS with the design d steps late / per-step design')
+    for d in delays:
+        print(f'  d = {d:2d}: RMS {rms[d]:.5f} rad/s, ratio {rms[d] / rms[0]:.4f}')
+
+    def on_time(where):
+        return [r['commands_applied'] / r['steps'] for r in realtime[where]]
+
+    def p99(where):
+        return [r['latency_p99_ms'] for r in realtime[where]]
+
+    missed = [float(r['commands_missed']) for r in realtime['multi-process']]
+    targets = [
+        ('lockstep adapted multi-process / serial limit',
+         _median(samples.get('lockstep multi-process adapted', [])) / limit[
+             'multi-process', 'adapted'], 0.60, '>='),
+        ('lockstep adapted in-process / serial limit',
+         _median(samples.get('lockstep in-process adapted', [])) / limit[
+             'in-process', 'adapted'], 0.70, '>='),
+        ('realtime adapted multi-process: on time', _median(on_time('multi-process')), 0.99,
+         '>='),
+        ('realtime adapted multi-process: periods at 0 V', _median(missed), 0.0, '=='),
+        ('realtime adapted multi-process: p99 latency (ms)', _median(p99('multi-process')),
+         1.0, '<'),
+        ('realtime adapted in-process: on time', _median(on_time('in-process')), 0.999, '>='),
+        ('tracking RMS, design 1 step late / per step', rms[1] / rms[0], 1.05, '<='),
+    ]
+    print(f'\nsummary against the targets (load average {os.getloadavg()[0]:.2f} at the end)')
+    print(f'  {"target":52s} {"figure":>9s} {"limit":>7s} {"ratio":>7s}  met')
+    for label, figure, bound, how in targets:
+        met = {'>=': figure >= bound, '<=': figure <= bound, '<': figure < bound,
+               '==': figure == bound}[how]
+        ratio = figure / bound if bound else float('nan')
+        ratio_text = f'{ratio:7.3f}' if bound else '      -'
+        print(f'  {label:52s} {figure:9.4g} {how}{bound:<6g} {ratio_text}  '
+              f'{"yes" if met else "NO"}')
     return 0
 
 

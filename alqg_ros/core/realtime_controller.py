@@ -111,6 +111,13 @@ class RealtimeController(ControllerPaths):
                 f'design_delay must be 0 with the realtime controller (its delay is the '
                 f'design time), got {self.config.design_delay}')
         self.design_hook = design_hook
+        # the cold design of theta0 now, not at the first measurement (1-3 ms here, longer
+        # than a period): the first reset uses it when nothing changed the path meanwhile
+        self._prepared: Optional[ControllerDesign] = None
+        try:
+            self._prepared = self.design_path.reset()
+        except RiccatiError:
+            pass  # reset raises it again, as the per-step controller's does
         self._latest: Optional[Tuple[np.ndarray, np.ndarray, np.ndarray]] = None
         self._samples: Deque[Sample] = deque()
         self._wake = threading.Condition(threading.Lock())
@@ -157,6 +164,7 @@ class RealtimeController(ControllerPaths):
         with self._lock:
             self.design_path.set_adapter(config)
             self.config = self.design_path.config
+            self._prepared = None
 
     # ---------------------------------------------------------------------------------------
     def reset(self, y0: Optional[np.ndarray] = None) -> None:
@@ -183,7 +191,8 @@ class RealtimeController(ControllerPaths):
             with self._wake:
                 self._generation += 1
                 self._samples.clear()
-            design = self.design_path.reset()
+            prepared, self._prepared = self._prepared, None
+            design = prepared if prepared is not None else self.design_path.reset()
             self._design = design
             self._model_key = design.theta.tolist()
             self._latest = None
