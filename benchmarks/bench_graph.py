@@ -523,10 +523,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     for where, runs in realtime.items():
         for run in runs:
             steps = run['steps']
+            # missed without a watchdog trip: periods before the first command arrived
             print(f'  {where:13s}: on time {run["commands_applied"] / steps:7.2%}, late (held) '
-                  f'{run["commands_late"] / steps:6.2%}, missed (0 V) {run["commands_missed"]}, '
-                  f'latency p50 {run["latency_p50_ms"]:.3f} ms, p99 '
-                  f'{run["latency_p99_ms"]:.3f} ms')
+                  f'{run["commands_late"] / steps:6.2%}, missed (0 V) {run["commands_missed"]} '
+                  f'(watchdog trips {run["watchdog_trips"]}, rejected '
+                  f'{run["commands_rejected"]}), latency p50 {run["latency_p50_ms"]:.3f} ms, '
+                  f'p99 {run["latency_p99_ms"]:.3f} ms')
     print('\noffline tracking, adapted, 1 s: RMS with the design d steps late / per-step design')
     for d in delays:
         print(f'  d = {d:2d}: RMS {rms[d]:.5f} rad/s, ratio {rms[d] / rms[0]:.4f}')

@@ -54,7 +54,7 @@ def test_a_design_is_immutable_and_carries_its_estimates():
     design = controller.design
     assert design.source_step == step.k == 1
     np.testing.assert_array_equal(design.theta, step.theta)
-    with pytest.raises(dataclasses.FrozenInstanceError):
+    with pytest.raises(AttributeError):
         design.lqr_gain = np.zeros((2, 4))
     for array in (design.theta, design.a, design.lqr_gain, design.kalman_gain,
                   design.observer.phi, design.observer.gamma_u, design.observer.gamma_y,

@@ -19,8 +19,8 @@ it was designed from, so handing one over (one reference assignment) hands over 
 model together.
 """
 
-from dataclasses import dataclass, replace
-from typing import Optional
+from dataclasses import replace
+from typing import NamedTuple, Optional
 
 from alqg_ros.core.adapters import AdapterConfig, AdapterInput, AdapterOutput, make_adapter
 from alqg_ros.core.controller_config import ControllerConfig
@@ -39,14 +39,16 @@ INITIAL_DESIGN_STEP = -1
 
 def _frozen(array: np.ndarray) -> np.ndarray:
     """Return ``array`` marked read-only (same object, same bits)."""
-    array.flags.writeable = False
+    array.setflags(write=False)
     return array
 
 
-@dataclass(frozen=True, eq=False)
-class ControllerDesign:
+class ControllerDesign(NamedTuple):
     """
     Gains and model of one set of estimates: everything the control law needs.
+
+    Immutable: a named tuple (no field can be rebound, and it is cheaper to build than a
+    frozen dataclass on the per-step path) whose arrays are read-only.
 
     Attributes
     ----------
@@ -81,6 +83,14 @@ class ControllerDesign:
     state_map: np.ndarray
     input_map: np.ndarray
     fallback: bool
+
+    def __eq__(self, other: object) -> bool:
+        """Compare by identity (arrays have no single truth value)."""
+        return self is other
+
+    def __hash__(self) -> int:
+        """Hash by identity, as :meth:`__eq__` compares."""
+        return id(self)
 
 
 class GainDesigner:
@@ -170,7 +180,7 @@ class GainDesigner:
             _frozen(matrix)
         state_map, input_map = self._feedforward.maps(a)  # eqs. 1.13-1.14
         return ControllerDesign(
-            theta=_frozen(np.array(theta, dtype=np.float64)), source_step=int(source_step),
+            theta=_frozen(theta.copy()), source_step=source_step,
             a=_frozen(a), lqr_gain=_frozen(lqr_gain), integral_gain=integral_gain,
             kalman_gain=_frozen(kalman_gain), observer=observer,
             state_map=_frozen(state_map), input_map=_frozen(input_map),
