@@ -12,7 +12,7 @@ paper's sine with amplitude 1) is a valid model: ``A(theta)`` stays stabilisable
 ``B``.
 """
 
-from alqg_ros.core.adapters import AdapterConfig, AdapterInput, AdapterOutput
+from alqg_ros.core.adapter_types import AdapterInput, AdapterOutput, AdapterSettings
 from alqg_ros.core.errors import ParameterError
 from alqg_ros.core.model import check_theta, N_PARAMS
 import numpy as np
@@ -24,14 +24,14 @@ class OracleAdapter:
 
     Parameters
     ----------
-    config : AdapterConfig
+    config : AdapterSettings
         Unused but for its kind (kept for the common factory signature).
 
     """
 
     name = 'oracle'
 
-    def __init__(self, config: AdapterConfig) -> None:
+    def __init__(self, config: AdapterSettings) -> None:
         self._config = config
 
     def reset(self, theta0: np.ndarray) -> None:

@@ -1,18 +1,8 @@
 """
 Recursive least squares with forgetting on regressors that follow the model (adapter 'rls').
 
-Each uncertain parameter appears in exactly one equation of the model (section 1.4 of the
-paper), and with every state measured (eq. 1.10) each equation is linear in its parameter once
-the measured states are substituted. Over one period ``[t_k-1, t_k]`` with the command
-``u_k-1`` held, the trapezoidal rule on eqs. 1.2-1.3 and 1.8 (sign of eq. 1.9) gives
-
-``L (omega_k - omega_k-1) / dt - (tau_k + tau_k-1) / 2 = -k_f (omega_k + omega_k-1) / 2``
-(2 rows, one per wheel, the shared ``k_f``), and
-
-``(tau_k,i - tau_k-1,i) / dt - k_g u_k-1,i = -k_bw,i (tau_k,i + tau_k-1,i) / 2`` (one row per
-motor, ``i`` = right, left),
-
-i.e. ``z = phi theta_p`` with a scalar parameter ``theta_p`` per equation. Because no two
+The regressions ``z = phi theta_p`` are those of :mod:`alqg_ros.core.regressors` (trapezoidal
+rule on eqs. 1.2-1.3 and 1.8 over one period). Because no two
 parameters share an equation, the information matrix of the stacked 3-parameter least-squares
 problem is diagonal, so three scalar RLS estimators are exactly the joint RLS.
 
@@ -29,7 +19,7 @@ then three protections, each reported:
   discounted in a direction in which new information arrives), so a stopped robot neither
   drifts nor winds up its covariance;
 - covariance upper bound: ``R >= 1 / max_std^2``, i.e. ``P <= max_std^2``;
-- projection onto :class:`~alqg_ros.core.adapters.ParameterBounds` (for a scalar parameter the
+- projection onto :class:`~alqg_ros.core.adapter_types.ParameterBounds` (for a scalar parameter the
   projection in the ``P`` metric is the clip), and a finite guard that skips an update whose
   result is not finite.
 
@@ -45,15 +35,13 @@ from dataclasses import dataclass, fields
 import math
 from typing import Mapping, Optional, Tuple
 
-from alqg_ros.core.adapters import AdapterConfig, AdapterInput, AdapterOutput
+from alqg_ros.core.adapter_types import (AdapterInput, AdapterOutput, AdapterSettings,
+                                         unchanged)
 from alqg_ros.core.errors import InputTypeError, ParameterError
 from alqg_ros.core.model import DEFAULT_CONSTANTS, N_PARAMS, RobotConstants
+from alqg_ros.core.regressors import Row, trapezoid_rows
 from alqg_ros.core.validation import as_array
 import numpy as np
-
-
-#: One regression ``(z, phi)`` as tuples of floats (a row per equation it stacks).
-_Row = Tuple[Tuple[float, ...], Tuple[float, ...]]
 
 
 def _positive_triple(value: object, name: str, size: int) -> Tuple[float, ...]:
@@ -165,8 +153,8 @@ class RlsAdapter:
 
     Parameters
     ----------
-    config : AdapterConfig
-        ``bounds`` and ``options`` (see :class:`RlsOptions`) are used.
+    config : AdapterSettings
+        An ``AdapterConfig``: ``bounds`` and ``options`` (see :class:`RlsOptions`) are used.
     constants : RobotConstants, optional
         Inertia matrix ``L`` and ``k_g`` (default: the paper's robot); ``bandwidth_sign``
         must be -1 (eq. 1.9).
@@ -176,7 +164,7 @@ class RlsAdapter:
     name = 'rls'
     needs_constants = True
 
-    def __init__(self, config: AdapterConfig,
+    def __init__(self, config: AdapterSettings,
                  constants: Optional[RobotConstants] = None) -> None:
         self._config = config
         self.options = RlsOptions.from_mapping(config.options)
@@ -209,19 +197,10 @@ class RlsAdapter:
         self.dead_zone_skips[:] = 0
         self.nonfinite_skips = 0
 
-    def _rows(self, data: AdapterInput) -> Tuple[_Row, _Row, _Row]:
+    def _rows(self, data: AdapterInput) -> Tuple[Row, Row, Row]:
         """Return ``(z, phi)`` of the three regressions as tuples of Python floats."""
-        dt = data.dt
-        w0r, w0l, t0r, t0l = data.y_prev.tolist()
-        w1r, w1l, t1r, t1l = data.y.tolist()
-        ur, ul = data.u_prev.tolist()
-        d1, d2 = self._d1, self._d2
-        dwr, dwl = (w1r - w0r) / dt, (w1l - w0l) / dt
-        tmr, tml = 0.5 * (t0r + t1r), 0.5 * (t0l + t1l)
-        return (((d1 * dwr + d2 * dwl - tmr, d2 * dwr + d1 * dwl - tml),
-                 (-0.5 * (w0r + w1r), -0.5 * (w0l + w1l))),
-                (((t1r - t0r) / dt - self._k_g * ur,), (-tmr,)),
-                (((t1l - t0l) / dt - self._k_g * ul,), (-tml,)))
+        return trapezoid_rows(data.y_prev.tolist(), data.y.tolist(), data.u_prev.tolist(),
+                              data.dt, self._d1, self._d2, self._k_g)
 
     def regressors(self, data: AdapterInput) -> Tuple[Tuple[np.ndarray, np.ndarray], ...]:
         """
@@ -257,9 +236,7 @@ class RlsAdapter:
 
         """
         if data.y_prev is None:
-            flags = np.zeros(N_PARAMS, dtype=bool)
-            return AdapterOutput(theta=np.array(data.theta, dtype=np.float64), at_lower=flags,
-                                 at_upper=flags.copy())
+            return unchanged(data.theta)
         theta = [float(v) for v in data.theta]
         forgetting = self.options.forgetting
         info_all = self._info

@@ -1,0 +1,286 @@
+"""
+The supervisor (adapter 'supervised'): an update reaches the design only if it predicts better.
+
+It wraps any other adapter kind (``options['inner']``, default ``noise_aware``). The inner
+adapter runs on its own estimates (its *candidate*); the estimates handed to the controller,
+and so to the LQR and Kalman designs, are the *model in use*, which changes only when the
+candidate predicts the recent measurements better than the model in use.
+
+Prediction test (output error, the likelihood of white sensor noise): every
+``decision_period`` steps, over the last ``window`` steps, each model is simulated from the
+measured state at the start of the window with the recorded commands and compared with the
+measurements. The model of eq. 1.9 splits into four first-order systems, so the test runs per
+parameter:
+
+- motor ``i`` (``k_bw_i``): ``tau_j = alpha tau_j-1 + (1 - alpha) k_g u_j-1 / k_bw``,
+  ``alpha = exp(-k_bw dt)`` (exact for the held command), cost ``sum (tau_meas - tau_sim)^2``;
+- wheels (``k_f``): in the modal coordinates of the inertia matrix, ``L = V diag(l) V^T``,
+  ``m = V^T omega`` obeys ``m_i' = (-k_f m_i + (V^T tau)_i) / l_i``; simulated with the
+  measured torques (mean over each period) as input, cost ``sum |m_meas - m_sim|^2``.
+
+A parameter's candidate is accepted when its cost is below ``(1 - margin)`` times the cost of
+the model in use, otherwise refused; both are counted per parameter (``accepted``,
+``refused``) and shown in ``/alqg/params``. The supervisor never builds a model the inner
+adapter did not propose, so a refusal keeps the design on a model that has been used before.
+"""
+
+from dataclasses import dataclass, field, fields, replace
+import math
+from typing import Mapping, Optional
+
+from alqg_ros.core.adapter_types import Adapter, AdapterInput, AdapterOutput, AdapterSettings
+from alqg_ros.core.errors import InputTypeError, ParameterError
+from alqg_ros.core.model import DEFAULT_CONSTANTS, N_INPUTS, N_PARAMS, N_STATES, RobotConstants
+import numpy as np
+
+
+#: Fewest steps of data before the first decision (the window fills up to ``window`` after).
+MIN_WINDOW = 10
+
+#: Adapter kinds that cannot be supervised (nothing to supervise, or the supervisor itself).
+UNSUPERVISABLE = ('supervised', 'none')
+
+
+@dataclass(frozen=True)
+class SupervisorOptions:
+    """
+    Options of ``'supervised'`` (``AdapterConfig.options``).
+
+    Attributes
+    ----------
+    inner : str
+        Kind of the supervised adapter (any kind but ``'supervised'`` and ``'none'``);
+        default ``'noise_aware'``.
+    inner_options : mapping
+        Its options (checked when the inner adapter is built).
+    window : int
+        Steps over which the two models' predictions are compared, >= 10. Default 30
+        (30 ms at 1 ms: two motor time constants, a quarter period of a 10 Hz variation).
+    decision_period : int
+        Steps between two decisions, in ``[1, window]``. Default 5.
+    margin : float
+        Relative improvement of the cost required to accept, in ``[0, 1)``. Default 0.02.
+
+    """
+
+    inner: str = 'noise_aware'
+    inner_options: Mapping[str, object] = field(default_factory=dict)
+    window: int = 30
+    decision_period: int = 5
+    margin: float = 0.02
+
+    def __post_init__(self) -> None:
+        """Check every option; raise ParameterError naming the range."""
+        if not isinstance(self.inner, str) or self.inner in UNSUPERVISABLE:
+            raise ParameterError(f'supervised inner must be an adapter kind other than '
+                                 f'{UNSUPERVISABLE}, got {self.inner!r}')
+        if not isinstance(self.inner_options, Mapping):
+            raise InputTypeError(f'supervised inner_options must be a mapping, '
+                                 f'got {type(self.inner_options).__name__}')
+        for name, low in (('window', 10), ('decision_period', 1)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or (
+                    value < low):
+                raise ParameterError(f'supervised {name} must be an integer >= {low}, '
+                                     f'got {value!r}')
+            object.__setattr__(self, name, int(value))
+        if self.decision_period > self.window:
+            raise ParameterError(f'supervised decision_period must be <= window '
+                                 f'({self.window}), got {self.decision_period}')
+        margin = self.margin
+        if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not (
+                math.isfinite(margin) and 0.0 <= margin < 1.0):
+            raise ParameterError(f'supervised margin must be in [0, 1), got {margin!r}')
+        object.__setattr__(self, 'margin', float(margin))
+
+    @classmethod
+    def from_mapping(cls, options: Mapping[str, object]) -> 'SupervisorOptions':
+        """
+        Build the options from a mapping (YAML or ROS parameters), refusing unknown keys.
+
+        Parameters
+        ----------
+        options : mapping
+            Keys among the attribute names.
+
+        Returns
+        -------
+        SupervisorOptions
+            The checked options.
+
+        Raises
+        ------
+        ParameterError
+            If a key is unknown or a value out of range.
+
+        """
+        if isinstance(options, SupervisorOptions):
+            return options
+        if not isinstance(options, Mapping):
+            raise InputTypeError(
+                f'supervised options must be a mapping, got {type(options).__name__}')
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(options) - known)
+        if unknown:
+            raise ParameterError(f'unknown supervised option(s) {unknown}; expected some of '
+                                 f'{sorted(known)}')
+        return cls(**dict(options))
+
+
+def _first_order(rates: np.ndarray, gains: np.ndarray, dt: float, inputs: np.ndarray,
+                 start: float) -> np.ndarray:
+    """
+    Simulate ``x' = -rate_j x + gain_j v_j`` over periods ``j`` with ``v_j`` held, from ``start``.
+
+    Exact per period: ``x_j = alpha_j x_j-1 + beta_j v_j``, ``alpha_j = exp(-rate_j dt)``,
+    ``beta_j = gain_j (1 - alpha_j) / rate_j``, solved for all ``j`` at once with the running
+    product ``P_j = alpha_1 ... alpha_j``: ``x_j = P_j (start + sum_i<=j beta_i v_i / P_i)``
+    (``P`` stays above 1e-30 for the windows and rates that occur here).
+    """
+    alpha = np.exp(-rates * dt)
+    small = rates * dt < 1e-9
+    beta = gains * np.where(small, dt, (1.0 - alpha) / np.where(small, 1.0, rates))
+    product = np.cumprod(alpha)
+    return product * (start + np.cumsum(beta * inputs / product))
+
+
+class SupervisedAdapter:
+    """
+    Let an inner adapter's update reach the design only when it predicts better.
+
+    Parameters
+    ----------
+    config : AdapterSettings
+        An ``AdapterConfig`` of kind ``'supervised'`` (``options``: :class:`SupervisorOptions`).
+    inner : Adapter
+        The supervised adapter, built by :func:`alqg_ros.core.adapters.make_adapter`.
+    constants : RobotConstants, optional
+        Inertia matrix and ``k_g`` (default: the paper's robot).
+
+    Attributes
+    ----------
+    accepted, refused : numpy.ndarray of int, shape (3,)
+        Decisions per parameter on a candidate that differed from the model in use.
+    candidate : numpy.ndarray, shape (3,)
+        The inner adapter's latest estimates.
+
+    """
+
+    name = 'supervised'
+
+    def __init__(self, config: AdapterSettings, inner: Adapter,
+                 constants: Optional[RobotConstants] = None) -> None:
+        self.options = SupervisorOptions.from_mapping(config.options)
+        self.inner = inner
+        constants = DEFAULT_CONSTANTS if constants is None else constants
+        self._k_g = float(constants.k_g)
+        levels, vectors = np.linalg.eigh(constants.inertia_matrix)
+        self._levels = levels
+        self._modal = vectors.T.copy()
+        window = self.options.window
+        self._y = np.zeros((window + 1, N_STATES))
+        self._u = np.zeros((window, N_INPUTS))
+        self._history = np.zeros((window, N_PARAMS))
+        self.accepted = np.zeros(N_PARAMS, dtype=int)
+        self.refused = np.zeros(N_PARAMS, dtype=int)
+        self.candidate: Optional[np.ndarray] = None
+        self._in_use: Optional[np.ndarray] = None
+        self._filled = 0
+
+    def reset(self, theta0: np.ndarray) -> None:
+        """Forget the window and the counters; the model in use and the candidate are theta0."""
+        self.inner.reset(np.array(theta0, dtype=np.float64))
+        self.candidate = np.array(theta0, dtype=np.float64)
+        self._in_use = np.array(theta0, dtype=np.float64)
+        self.accepted[:] = 0
+        self.refused[:] = 0
+        self._filled = 0
+
+    def _remember(self, data: AdapterInput) -> None:
+        """Append ``y_k`` and ``u_k-1`` to the window (oldest first)."""
+        if data.y_prev is None:
+            self._y[-1] = data.y
+            self._filled = 0
+            return
+        self._y[:-1] = self._y[1:]
+        self._y[-1] = data.y
+        self._u[:-1] = self._u[1:]
+        self._u[-1] = data.u_prev
+        self._history[:-1] = self._history[1:]
+        self._history[-1] = self.candidate
+        self._filled += 1
+
+    def costs(self, theta: np.ndarray, dt: float, length: Optional[int] = None) -> np.ndarray:
+        """
+        Return the output-error cost of each parameter's subsystem under ``theta``.
+
+        Parameters
+        ----------
+        theta : numpy.ndarray, shape (3,) or (n, 3)
+            The model ``[k_f, k_bw_r, k_bw_l]``, constant or one row per period of the window.
+        dt : float
+            Control period, s.
+        length : int, optional
+            Use only the last ``length`` steps of the window (default: all of it).
+
+        Returns
+        -------
+        numpy.ndarray, shape (3,)
+            Sums of squared prediction errors over the window: the wheel modes (``k_f``),
+            the right and the left torque.
+
+        """
+        n = self.options.window if length is None else length
+        y, u = self._y[-n - 1:], self._u[-n:]
+        theta = np.broadcast_to(theta, (n, N_PARAMS))
+        ones = np.ones(n)
+        out = np.empty(N_PARAMS)
+        for motor in range(N_INPUTS):
+            tau = y[:, 2 + motor]
+            sim = _first_order(theta[:, 1 + motor], self._k_g * ones, dt, u[:, motor], tau[0])
+            out[1 + motor] = float(np.sum(np.square(tau[1:] - sim)))
+        modes = y[:, :2] @ self._modal.T
+        drive = 0.5 * (y[1:, 2:] + y[:-1, 2:]) @ self._modal.T
+        wheel = 0.0
+        for i, level in enumerate(self._levels):
+            sim = _first_order(theta[:, 0] / level, ones / level, dt, drive[:, i],
+                               modes[0, i])
+            wheel += float(np.sum(np.square(modes[1:, i] - sim)))
+        out[0] = wheel
+        return out
+
+    def update(self, data: AdapterInput) -> AdapterOutput:
+        """
+        Run the inner adapter on its candidate; return the model in use (changed if better).
+
+        Parameters
+        ----------
+        data : AdapterInput
+            Passed to the inner adapter with ``theta`` replaced by its own candidate.
+
+        Returns
+        -------
+        AdapterOutput
+            The model in use; the bound flags are those of the inner adapter's candidate.
+
+        """
+        if self._in_use is None:
+            self.reset(data.theta)
+        proposal = self.inner.update(replace(data, theta=self.candidate))
+        self.candidate = np.array(proposal.theta, dtype=np.float64)
+        self._remember(data)
+        options = self.options
+        length = min(self._filled, options.window)
+        if (length >= MIN_WINDOW and data.k % options.decision_period == 0
+                and not np.array_equal(self.candidate, self._in_use)):
+            cost_candidate = self.costs(self._history[-length:], data.dt, length)
+            cost_in_use = self.costs(self._in_use, data.dt, length)
+            differs = self.candidate != self._in_use
+            better = cost_candidate < (1.0 - options.margin) * cost_in_use
+            accept = differs & better
+            self.accepted += accept
+            self.refused += differs & ~better
+            if np.any(accept):
+                self._in_use = np.where(accept, self.candidate, self._in_use)
+        return AdapterOutput(theta=self._in_use.copy(), at_lower=proposal.at_lower,
+                             at_upper=proposal.at_upper)
