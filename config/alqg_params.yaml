@@ -65,6 +65,9 @@
     observer_discretisation: zoh
     # [controller] x_hat_0 = y_0 or zero; one of measurement, zero
     initial_estimate: measurement
+    # [controller] measurement inside a period in eq. 1.19: held y_k, or continuous y(t) = x(t);
+    # one of held, continuous
+    observer_measurement: held
     # [controller] augment the LQR with the wheel-rate error integral (off: the paper); true or
     # false
     integral_action: false

@@ -91,25 +91,27 @@ class AdapterConfig:
             options_type.from_mapping(self.options)
 
 
-def _supervised(config: AdapterConfig, constants: Optional[object]) -> SupervisedAdapter:
+def _supervised(config: AdapterConfig, constants: Optional[object],
+                sensor_variance: Optional[np.ndarray]) -> SupervisedAdapter:
     """Build the supervisor and the adapter kind it supervises (``options['inner']``)."""
     options = SupervisorOptions.from_mapping(config.options)
     inner = make_adapter(AdapterConfig(kind=options.inner, gamma=config.gamma,
                                        bounds=config.bounds,
                                        friction_error=config.friction_error,
-                                       options=options.inner_options), constants)
+                                       options=options.inner_options), constants,
+                         sensor_variance)
     return SupervisedAdapter(config, inner, constants)
 
 
-#: Adapter kinds by name: ``factory(config, constants) -> Adapter``.
-ADAPTER_KINDS: Dict[str, Callable[[AdapterConfig, Optional[object]], Adapter]] = {
-    'none': lambda config, constants: NoAdapter(config),
-    'paper': lambda config, constants: PaperAdapter(config),
-    'rls': RlsAdapter,
+#: Adapter kinds by name: ``factory(config, constants, sensor_variance) -> Adapter``.
+ADAPTER_KINDS: Dict[str, Callable[..., Adapter]] = {
+    'none': lambda config, constants, variance: NoAdapter(config),
+    'paper': lambda config, constants, variance: PaperAdapter(config),
+    'rls': lambda config, constants, variance: RlsAdapter(config, constants),
     'noise_aware': NoiseAwareAdapter,
     'supervised': _supervised,
     'joint_ekf': JointEkfAdapter,
-    'oracle': lambda config, constants: OracleAdapter(config),
+    'oracle': lambda config, constants, variance: OracleAdapter(config),
 }
 
 
@@ -126,7 +128,8 @@ def adapter_kinds() -> Tuple[str, ...]:
     return tuple(sorted(ADAPTER_KINDS))
 
 
-def make_adapter(config: AdapterConfig, constants: Optional[object] = None) -> Adapter:
+def make_adapter(config: AdapterConfig, constants: Optional[object] = None,
+                 sensor_variance: Optional[np.ndarray] = None) -> Adapter:
     """
     Build the adapter that ``config.kind`` names.
 
@@ -137,6 +140,10 @@ def make_adapter(config: AdapterConfig, constants: Optional[object] = None) -> A
     constants : RobotConstants, optional
         Robot constants, passed to adapters whose regressors need them (``'rls'``,
         ``'noise_aware'``, ``'supervised'``, ``'joint_ekf'``); default: the paper's robot.
+    sensor_variance : numpy.ndarray, shape (4,), optional
+        The sensor variances the Kalman filter models (the diagonal of its ``w``), for the
+        kinds whose noise model uses them (``'noise_aware'``, ``'joint_ekf'``); default
+        eq. 1.22.
 
     Returns
     -------
@@ -154,4 +161,6 @@ def make_adapter(config: AdapterConfig, constants: Optional[object] = None) -> A
     except KeyError:
         raise ParameterError(f'adapter.kind must be one of {sorted(ADAPTER_KINDS)}, '
                              f'got {config.kind!r}') from None
-    return factory(config, constants)
+    if sensor_variance is not None:
+        sensor_variance = as_array(sensor_variance, 'sensor_variance', (4,))
+    return factory(config, constants, sensor_variance)

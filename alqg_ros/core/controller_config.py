@@ -12,7 +12,8 @@ from typing import Optional, Tuple
 
 from alqg_ros.core.adapters import AdapterConfig
 from alqg_ros.core.errors import InputTypeError, ParameterError
-from alqg_ros.core.kalman import DISCRETISATIONS, PAPER_F, PAPER_V, PAPER_W
+from alqg_ros.core.kalman import (DISCRETISATIONS, OBSERVER_MEASUREMENTS, PAPER_F, PAPER_V,
+                                  PAPER_W)
 from alqg_ros.core.lqr import PAPER_Q, PAPER_R
 from alqg_ros.core.model import check_theta, DEFAULT_CONSTANTS, N_INPUTS, N_STATES, RobotConstants
 from alqg_ros.core.validation import as_array, as_matrix, positive_scalar
@@ -61,6 +62,11 @@ class ControllerConfig:
         ``'zoh'`` (exact, default) or ``'euler'``; see :mod:`alqg_ros.core.kalman`.
     initial_estimate : str
         ``'measurement'`` (``x_hat_0 = y_0``, default) or ``'zero'``.
+    observer_measurement : str
+        How eq. 1.19 sees the measurement inside a period (the issue's
+        ``observer.measurement``): ``'held'`` (``y_k`` held, default) or ``'continuous'``
+        (``y(t) = x(t)``, the measured state continued by the model; see
+        :mod:`alqg_ros.core.kalman`).
     integral_action : bool
         Augment the LQR with the integral of the wheel-rate error (default False: the paper).
     integral_weight : tuple of float, shape (2,)
@@ -92,6 +98,7 @@ class ControllerConfig:
     adapter: AdapterConfig = field(default_factory=AdapterConfig)
     observer_discretisation: str = 'zoh'
     initial_estimate: str = 'measurement'
+    observer_measurement: str = 'held'
     integral_action: bool = False
     integral_weight: Tuple[float, float] = (DEFAULT_INTEGRAL_WEIGHT, DEFAULT_INTEGRAL_WEIGHT)
     voltage_limit: Optional[float] = None
@@ -117,6 +124,9 @@ class ControllerConfig:
         if self.observer_discretisation not in DISCRETISATIONS:
             raise ParameterError(f'observer_discretisation must be one of {DISCRETISATIONS}, '
                                  f'got {self.observer_discretisation!r}')
+        if self.observer_measurement not in OBSERVER_MEASUREMENTS:
+            raise ParameterError(f'observer_measurement must be one of '
+                                 f'{OBSERVER_MEASUREMENTS}, got {self.observer_measurement!r}')
         if self.initial_estimate not in INITIAL_ESTIMATES:
             raise ParameterError(f'initial_estimate must be one of {INITIAL_ESTIMATES}, '
                                  f'got {self.initial_estimate!r}')

@@ -118,7 +118,8 @@ class GainDesigner:
         self._kalman_formula = _GainFormula(C_MATRIX, config.w, negate=False)
         self._feedforward = _FeedforwardMaps(_inverse_inertia(config.constants), self._b)
         self._discretiser = _ObserverDiscretiser(self._b, C_MATRIX, config.dt,
-                                                 config.observer_discretisation)
+                                                 config.observer_discretisation,
+                                                 config.observer_measurement)
 
     def reset(self) -> None:
         """Forget the warm start (the next design starts cold)."""
@@ -194,7 +195,7 @@ class DesignPath:
                 f'config must be a ControllerConfig, got {type(config).__name__}')
         self.config = config
         self.designer = GainDesigner(config)
-        self._adapter = make_adapter(config.adapter, config.constants)
+        self._adapter = make_adapter(config.adapter, config.constants, np.diag(config.w))
         self._theta = config.theta0.copy()
         self._initialised = False
 
@@ -292,7 +293,7 @@ class DesignPath:
         """
         if not isinstance(config, AdapterConfig):
             raise ParameterError(f'config must be an AdapterConfig, got {type(config).__name__}')
-        adapter = make_adapter(config, self.config.constants)
+        adapter = make_adapter(config, self.config.constants, np.diag(self.config.w))
         new_config = replace(self.config, adapter=config)
         if self._initialised:
             adapter.reset(self._theta.copy())

@@ -37,6 +37,9 @@ PAPER_V = np.eye(4)
 #: Discretisations of eq. 1.19 that :func:`discretise_observer` knows.
 DISCRETISATIONS = ('zoh', 'euler')
 
+#: Readings of the measurement inside a period: ``y_k`` held, or ``y(t) = x(t)`` continued.
+OBSERVER_MEASUREMENTS = ('held', 'continuous')
+
 
 def kalman_gain(p: np.ndarray, c: np.ndarray, w: np.ndarray) -> np.ndarray:
     """
@@ -197,8 +200,16 @@ class _ObserverDiscretiser:
     the same to the bit.
     """
 
-    def __init__(self, b: np.ndarray, c: np.ndarray, dt: float, method: str) -> None:
+    def __init__(self, b: np.ndarray, c: np.ndarray, dt: float, method: str,
+                 measurement: str = 'held') -> None:
         self._n, self._m = b.shape
+        self._continuous = measurement == 'continuous' and method == 'zoh'
+        if measurement == 'continuous' and not np.array_equal(c, np.eye(*c.shape)):
+            raise ParameterError('observer_measurement continuous needs every state measured '
+                                 '(C = I, eq. 1.10)')
+        model = np.zeros((self._n + self._m, self._n + self._m))
+        model[:self._n, self._n:] = b * dt
+        self._model_template = model
         self._c = None if np.array_equal(c, np.eye(*c.shape)) else c.copy()
         self._dt = dt
         self._method = method
@@ -218,8 +229,26 @@ class _ObserverDiscretiser:
         augmented[:n, :n] = a_obs * dt
         augmented[:n, n + m:] = g * dt
         block = _expm(augmented)
+        if self._continuous:
+            return self._continuous_measurement(a, block[:n, :n])
         return ObserverMatrices(phi=block[:n, :n], gamma_u=block[:n, n:n + m],
                                 gamma_y=block[:n, n + m:])
+
+    def _continuous_measurement(self, a: np.ndarray, phi: np.ndarray) -> ObserverMatrices:
+        """
+        Eq. 1.19 with ``y(t) = x(t)`` inside the period, ``x`` the model's continuation of y_k.
+
+        With ``x' = A x + B u`` from ``x(t_k) = y_k`` and ``C = I``, the error ``x_hat - x``
+        obeys ``e' = (A - G) e``, so ``x_hat_k+1 = A_d y_k + B_d u_k + phi (x_hat_k - y_k)``:
+        ``gamma_u = B_d`` and ``gamma_y = A_d - phi`` (``A_d, B_d``: the model's exact
+        zero-order-hold discretisation). When the model is the truth and the sensor is noise
+        free, ``x`` is the plant's own state and the estimate is exact.
+        """
+        n = self._n
+        augmented = self._model_template.copy()
+        augmented[:n, :n] = a * self._dt
+        block = expm(augmented)
+        return ObserverMatrices(phi=phi, gamma_u=block[:n, n:], gamma_y=block[:n, :n] - phi)
 
 
 def _discretise_observer(a: np.ndarray, b: np.ndarray, g: np.ndarray, c: np.ndarray,
