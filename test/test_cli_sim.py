@@ -3,7 +3,7 @@
 import json
 
 from alqg_ros.cli.main import main
-from alqg_ros.core.metrics import compute_metrics, METRIC_DEFINITIONS
+from alqg_ros.core.metrics import ADAPTATION_DEFINITIONS, compute_metrics, METRIC_DEFINITIONS
 from alqg_ros.core.run_record import SERIES_WIDTHS
 from alqg_ros.experiments import paths
 from alqg_ros.experiments.outputs import read_series_npz, write_outputs
@@ -46,8 +46,10 @@ def test_sim_writes_every_file_and_prints_the_table(tmp_path, short_scenario, ca
     assert record.n_steps == 300
     assert record.meta['config']['duration'] == 0.3
     recomputed = compute_metrics(record)
-    for key, value in metrics['adapted_short'].items():
-        assert value == pytest.approx(recomputed[key], rel=1e-12, nan_ok=True), key
+    for key, value in recomputed.items():
+        assert metrics['adapted_short'][key] == pytest.approx(value, rel=1e-12, nan_ok=True), key
+    # ... and the adaptation summary stands beside them (issue 11)
+    assert set(ADAPTATION_DEFINITIONS) <= set(metrics['adapted_short'])
     meta = json.loads((out / 'adapted_short' / paths.META_JSON).read_text())
     assert meta['scenario'] == 'adapted_short' and meta['adapter'] == 'paper'
 

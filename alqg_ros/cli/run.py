@@ -49,6 +49,7 @@ import threading
 import time
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
+from alqg_ros.cli.adaptation_summary import add_bound_warning_argument
 from alqg_ros.core.errors import AlqgError, ParameterError
 
 
@@ -101,6 +102,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--timeout', type=float, default=None, metavar='S',
                         help='wall-clock limit of one run (default: 60 s + 20 ms per step)')
     parser.add_argument('--no-plots', action='store_true', help='skip the PNG figures')
+    add_bound_warning_argument(parser)
 
 
 # --------------------------------------------------------------------------------------------
@@ -542,7 +544,12 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
                 'source': scenario.source, 'adapter': effective['controller']['adapter.kind'],
                 'n_steps': n_steps, 'runner': f'ros-{args.mode}',
                 'riccati_fallbacks': _as_int(info['final_params'].get('riccati_fallbacks')),
-                'riccati_failures': _as_int(info['final_params'].get('riccati_failures'))}
+                'riccati_failures': _as_int(info['final_params'].get('riccati_failures')),
+                'bound_hits': _as_int(info['final_params'].get('bound_hits')),
+                'supervisor_accepted': _as_int(info['final_params'].get('supervisor_accepts')),
+                'supervisor_refused': _as_int(info['final_params'].get('supervisor_refusals')),
+                'adapter_lower': list(effective['controller']['adapter.lower']),
+                'adapter_upper': list(effective['controller']['adapter.upper'])}
         record = monitor.build_record(n_steps, meta=meta, hold=realtime)
         if recording:
             info['bag'] = str(record_dir / bag_name)
@@ -731,12 +738,16 @@ def run(args: argparse.Namespace) -> int:
 def _write_results(records: Dict[str, Any], infos: Dict[str, Dict[str, Any]],
                    args: argparse.Namespace, out_root: Path) -> int:
     """Compute and print the metrics, write outputs, run info and (with --record) a report."""
-    from alqg_ros.core.metrics import compute_metrics
+    from alqg_ros.cli.adaptation_summary import summarise_adaptation
+    from alqg_ros.core.metrics import BOUND_SHARE_WARNING, compute_metrics
     from alqg_ros.experiments import paths
     from alqg_ros.experiments.outputs import write_json, write_outputs
     from alqg_ros.experiments.tables import metrics_table
 
-    metrics = {name: compute_metrics(record) for name, record in records.items()}
+    share = getattr(args, 'bound_warning', BOUND_SHARE_WARNING)
+    metrics = {name: {**compute_metrics(record), **summarise_adaptation(
+        name, record, record.meta['adapter_lower'], record.meta['adapter_upper'], record.meta,
+        share, 'alqg run')} for name, record in records.items()}
     summary = write_outputs(records, out_root, plots=not args.no_plots, metrics=metrics,
                             title=f'ROS graph metrics (alqg run, {args.mode})')
     for name, info in infos.items():

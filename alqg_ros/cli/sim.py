@@ -15,8 +15,13 @@ import argparse
 import sys
 from typing import Dict
 
+from alqg_ros.cli.adaptation_summary import (add_bound_warning_argument,
+                                             summarise_adaptation)
 from alqg_ros.core.errors import AlqgError
+from alqg_ros.core.metrics import (ADAPTATION_DEFINITIONS, BOUND_SHARE_WARNING,
+                                   compute_metrics, METRIC_DEFINITIONS)
 from alqg_ros.core.run_record import RunRecord
+from alqg_ros.core.scenario import Scenario
 from alqg_ros.core.simulation import run_offline
 from alqg_ros.experiments.outputs import write_outputs
 from alqg_ros.experiments.scenario_file import resolve_scenarios
@@ -45,6 +50,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--no-plots', action='store_true', help='skip the PNG figures')
     parser.add_argument('--progress', choices=('auto', 'always', 'never'), default='auto',
                         help='progress bar on long runs: auto (terminal only), always, never')
+    add_bound_warning_argument(parser)
+
+
+def _offline_summary(scenario: Scenario, record: RunRecord, share: float) -> Dict[str, float]:
+    """Summarise an offline run from its scenario's bounds and the record's counters."""
+    bounds = scenario.controller.adapter.bounds
+    return summarise_adaptation(scenario.name, record, bounds.lower, bounds.upper,
+                                record.meta, share, 'alqg sim')
 
 
 def _progress_bar(name: str, steps: int, mode: str):
@@ -87,6 +100,8 @@ def run(args: argparse.Namespace) -> int:
         print(f'alqg sim: scenario names must be unique, got {names}', file=sys.stderr)
         return 2
     records: Dict[str, RunRecord] = {}
+    metrics: Dict[str, Dict[str, float]] = {}
+    share = getattr(args, 'bound_warning', BOUND_SHARE_WARNING)
     for scenario in scenarios:
         bar, callback = _progress_bar(scenario.name, scenario.n_steps,
                                       getattr(args, 'progress', 'auto'))
@@ -98,12 +113,13 @@ def run(args: argparse.Namespace) -> int:
         finally:
             if bar is not None:
                 bar.close()
-        meta = records[scenario.name].meta
-        print(f'{scenario.name}: {meta["n_steps"]} steps, riccati fallbacks '
-              f'{meta["riccati_fallbacks"]}, failures {meta["riccati_failures"]}',
-              file=sys.stderr)
-    summary = write_outputs(records, args.out, plots=not args.no_plots,
+        record = records[scenario.name]
+        metrics[scenario.name] = {**compute_metrics(record),
+                                  **_offline_summary(scenario, record, share)}
+    summary = write_outputs(records, args.out, plots=not args.no_plots, metrics=metrics,
                             title='Offline metrics (alqg sim)')
-    print(metrics_table(summary.metrics, with_definitions=False), end='')
+    print(metrics_table(summary.metrics, definitions={**METRIC_DEFINITIONS,
+                                                      **ADAPTATION_DEFINITIONS},
+                        with_definitions=False), end='')
     print(f'wrote {summary.out_dir}/', file=sys.stderr)
     return 0

@@ -236,3 +236,126 @@ def compute_metrics(record: RunRecord) -> Dict[str, float]:
         'rms_voltage': _rms(record.u),
     }
     return {name: float(values[name]) for name in METRIC_DEFINITIONS}
+
+
+#: Share of a run that an estimate may spend on a bound before the run's summary warns
+#: (``alqg sim`` and ``alqg run``: ``--bound-warning``).
+BOUND_SHARE_WARNING = 0.05
+
+#: Relative tolerance within which an estimate counts as sitting on a bound.
+_ON_BOUND_RTOL = 1e-12
+
+
+def _adaptation_definitions() -> Dict[str, MetricDefinition]:
+    out = {f'time_on_bound_{name}': MetricDefinition(
+        f'time during which {name}_hat sat on an adapter bound (NaN for the oracle)', 's')
+        for name in PARAM_NAMES}
+    out.update({
+        'bound_share': MetricDefinition(
+            'largest share of the run that one estimate spent on a bound', '1'),
+        'projections': MetricDefinition(
+            'estimates projected onto a bound, summed over steps and parameters', '1'),
+        'riccati_fallbacks': MetricDefinition(
+            'steps at which a Riccati equation needed the slower fallback method', '1'),
+        'riccati_failures': MetricDefinition(
+            'steps without a stabilising Riccati solution (last good design kept)', '1'),
+        'supervisor_acceptances': MetricDefinition(
+            'parameter updates the supervisor let reach the design (0 without one)', '1'),
+        'supervisor_refusals': MetricDefinition(
+            'parameter updates the supervisor kept from the design (0 without one)', '1'),
+    })
+    return out
+
+
+#: Name -> definition of every field of :func:`adaptation_summary`.
+ADAPTATION_DEFINITIONS: Dict[str, MetricDefinition] = _adaptation_definitions()
+
+
+def _count(value: object) -> float:
+    """Return a counter (a number or a list of per-parameter numbers) as one float."""
+    if value is None:
+        return 0.0
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return float(np.sum(np.asarray(value, dtype=np.float64)))
+    return float(value)
+
+
+def adaptation_summary(record: RunRecord, lower: np.ndarray, upper: np.ndarray,
+                       counters: Dict[str, object]) -> Dict[str, float]:
+    """
+    Summarise what the adaptation did in one run: bounds, projections, Riccati, supervisor.
+
+    Parameters
+    ----------
+    record : RunRecord
+        The run (``meta['adapter']`` names the adapter kind).
+    lower, upper : numpy.ndarray, shape (3,)
+        The adapter bounds.
+    counters : dict
+        Counters of the run: ``bound_hits_lower`` and ``bound_hits_upper`` (or ``bound_hits``),
+        ``riccati_fallbacks``, ``riccati_failures``, ``supervisor_accepted`` and
+        ``supervisor_refused`` (numbers or per-parameter lists; missing ones count 0).
+
+    Returns
+    -------
+    dict of str to float
+        One value per key of :data:`ADAPTATION_DEFINITIONS`.
+
+    """
+    if not isinstance(record, RunRecord):
+        raise InputTypeError(f'record must be a RunRecord, got {type(record).__name__}')
+    lower = np.asarray(lower, dtype=np.float64)
+    upper = np.asarray(upper, dtype=np.float64)
+    theta = record.theta_hat
+    out: Dict[str, float] = {}
+    if record.meta.get('adapter') == 'oracle' or record.n_steps == 0:
+        on = np.zeros_like(theta, dtype=bool)
+        for name in PARAM_NAMES:
+            out[f'time_on_bound_{name}'] = math.nan
+        out['bound_share'] = math.nan
+    else:
+        on = ((theta <= lower * (1.0 + _ON_BOUND_RTOL))
+              | (theta >= upper * (1.0 - _ON_BOUND_RTOL)))
+        for i, name in enumerate(PARAM_NAMES):
+            out[f'time_on_bound_{name}'] = float(np.count_nonzero(on[:, i]) * record.dt)
+        out['bound_share'] = float(np.max(np.mean(on, axis=0)))
+    if 'bound_hits_lower' in counters or 'bound_hits_upper' in counters:
+        out['projections'] = (_count(counters.get('bound_hits_lower'))
+                              + _count(counters.get('bound_hits_upper')))
+    else:
+        out['projections'] = _count(counters.get('bound_hits'))
+    out['riccati_fallbacks'] = _count(counters.get('riccati_fallbacks'))
+    out['riccati_failures'] = _count(counters.get('riccati_failures'))
+    out['supervisor_acceptances'] = _count(counters.get('supervisor_accepted'))
+    out['supervisor_refusals'] = _count(counters.get('supervisor_refused'))
+    return {name: out[name] for name in ADAPTATION_DEFINITIONS}
+
+
+def bound_warnings(summary: Dict[str, float], duration: float,
+                   share: float = BOUND_SHARE_WARNING) -> List[str]:
+    """
+    Return one warning per estimate that spent more than ``share`` of the run on a bound.
+
+    Parameters
+    ----------
+    summary : dict
+        The output of :func:`adaptation_summary`.
+    duration : float
+        Length of the run, s (> 0).
+    share : float
+        Largest share without a warning, in ``[0, 1]``.
+
+    Returns
+    -------
+    list of str
+        Warnings naming the estimate, its time on a bound and the share (empty if none).
+
+    """
+    warnings = []
+    for name in PARAM_NAMES:
+        seconds = summary.get(f'time_on_bound_{name}', math.nan)
+        if math.isfinite(seconds) and duration > 0.0 and seconds / duration > share:
+            warnings.append(f'{name} estimate on a bound for {seconds:.3g} s, '
+                            f'{100.0 * seconds / duration:.1f} % of the run (more than '
+                            f'{100.0 * share:g} %): the adapter is not identifying it')
+    return warnings

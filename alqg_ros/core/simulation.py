@@ -43,6 +43,8 @@ def run_offline(scenario: Scenario, progress: Optional[ProgressCallback] = None,
         ``config`` (the resolved configuration, :func:`~alqg_ros.core.scenario.scenario_config`),
         ``n_steps``, ``riccati_fallbacks``, ``riccati_failures``, ``bound_hits_lower`` and
         ``bound_hits_upper`` (steps at which each parameter was projected onto a bound),
+        ``supervisor_accepted`` and ``supervisor_refused`` (decisions per parameter of a
+        ``'supervised'`` adapter, zeros for other kinds),
         ``rk_substeps`` and ``rk_rejected`` of the plant integrator.
 
     Raises
@@ -87,6 +89,8 @@ def run_offline(scenario: Scenario, progress: Optional[ProgressCallback] = None,
         'riccati_failures': failures,
         'bound_hits_lower': hits_lower.tolist(),
         'bound_hits_upper': hits_upper.tolist(),
+        'supervisor_accepted': _counter(controller.adapter, 'accepted'),
+        'supervisor_refused': _counter(controller.adapter, 'refused'),
         'rk_substeps': plant.rk_substeps,
         'rk_rejected': plant.rk_rejected,
         'runner': 'offline',
@@ -94,3 +98,9 @@ def run_offline(scenario: Scenario, progress: Optional[ProgressCallback] = None,
     }
     record_meta.update(meta or {})
     return builder.build(meta=record_meta)
+
+
+def _counter(adapter: object, name: str) -> list:
+    """Return a per-parameter counter of the adapter as a list (zeros if it has none)."""
+    value = getattr(adapter, name, None)
+    return np.zeros(3, dtype=int).tolist() if value is None else np.asarray(value).tolist()

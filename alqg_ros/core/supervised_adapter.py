@@ -18,10 +18,16 @@ parameter:
   ``m = V^T omega`` obeys ``m_i' = (-k_f m_i + (V^T tau)_i) / l_i``; simulated with the
   measured torques (mean over each period) as input, cost ``sum |m_meas - m_sim|^2``.
 
-A parameter's candidate is accepted when its cost is below ``(1 - margin)`` times the cost of
-the model in use, otherwise refused; both are counted per parameter (``accepted``,
-``refused``) and shown in ``/alqg/params``. The supervisor never builds a model the inner
-adapter did not propose, so a refusal keeps the design on a model that has been used before.
+The candidate is simulated along its own recent trajectory (the inner adapter's estimate at
+each step of the window: what the design would have used had it followed it), the model in use
+held constant; comparing a held candidate with a held model in use instead would favour older
+models under a varying truth (the window's past) and lag behind it. A parameter's candidate
+is accepted when its cost is below ``(1 - margin)`` times the cost of the model in use,
+otherwise refused; and whenever the initial model ``theta0`` (no adaptation) predicts better
+by the same margin than the model in use, it is put back (``reverted``): an acceptance that
+was a fluke of the noise is undone. The counts per parameter (``accepted``, ``refused``,
+``reverted``) are shown in ``/alqg/params``. The supervisor never builds a model that is
+neither the inner adapter's proposal nor the initial model.
 """
 
 from dataclasses import dataclass, field, fields, replace
@@ -161,6 +167,8 @@ class SupervisedAdapter:
     ----------
     accepted, refused : numpy.ndarray of int, shape (3,)
         Decisions per parameter on a candidate that differed from the model in use.
+    reverted : numpy.ndarray of int, shape (3,)
+        Decisions per parameter that put the initial model (no adaptation) back in use.
     candidate : numpy.ndarray, shape (3,)
         The inner adapter's latest estimates.
 
@@ -183,6 +191,7 @@ class SupervisedAdapter:
         self._history = np.zeros((window, N_PARAMS))
         self.accepted = np.zeros(N_PARAMS, dtype=int)
         self.refused = np.zeros(N_PARAMS, dtype=int)
+        self.reverted = np.zeros(N_PARAMS, dtype=int)
         self.candidate: Optional[np.ndarray] = None
         self._in_use: Optional[np.ndarray] = None
         self._filled = 0
@@ -192,8 +201,10 @@ class SupervisedAdapter:
         self.inner.reset(np.array(theta0, dtype=np.float64))
         self.candidate = np.array(theta0, dtype=np.float64)
         self._in_use = np.array(theta0, dtype=np.float64)
+        self._theta0 = np.array(theta0, dtype=np.float64)
         self.accepted[:] = 0
         self.refused[:] = 0
+        self.reverted[:] = 0
         self._filled = 0
 
     def _remember(self, data: AdapterInput) -> None:
@@ -249,6 +260,26 @@ class SupervisedAdapter:
         out[0] = wheel
         return out
 
+    def _decide(self, dt: float, length: int) -> None:
+        """Accept or refuse the candidate per parameter; fall back to theta0 if that is better."""
+        keep = 1.0 - self.options.margin
+        cost_in_use = self.costs(self._in_use, dt, length)
+        differs = self.candidate != self._in_use
+        if np.any(differs):
+            cost_candidate = self.costs(self._history[-length:], dt, length)
+            better = cost_candidate < keep * cost_in_use
+            accept = differs & better
+            self.accepted += accept
+            self.refused += differs & ~better
+            if np.any(accept):
+                self._in_use = np.where(accept, self.candidate, self._in_use)
+                cost_in_use = np.where(accept, cost_candidate, cost_in_use)
+        adapted = self._in_use != self._theta0
+        if np.any(adapted):
+            revert = adapted & (self.costs(self._theta0, dt, length) < keep * cost_in_use)
+            self.reverted += revert
+            self._in_use = np.where(revert, self._theta0, self._in_use)
+
     def update(self, data: AdapterInput) -> AdapterOutput:
         """
         Run the inner adapter on its candidate; return the model in use (changed if better).
@@ -271,16 +302,7 @@ class SupervisedAdapter:
         self._remember(data)
         options = self.options
         length = min(self._filled, options.window)
-        if (length >= MIN_WINDOW and data.k % options.decision_period == 0
-                and not np.array_equal(self.candidate, self._in_use)):
-            cost_candidate = self.costs(self._history[-length:], data.dt, length)
-            cost_in_use = self.costs(self._in_use, data.dt, length)
-            differs = self.candidate != self._in_use
-            better = cost_candidate < (1.0 - options.margin) * cost_in_use
-            accept = differs & better
-            self.accepted += accept
-            self.refused += differs & ~better
-            if np.any(accept):
-                self._in_use = np.where(accept, self.candidate, self._in_use)
+        if length >= MIN_WINDOW and data.k % options.decision_period == 0:
+            self._decide(data.dt, length)
         return AdapterOutput(theta=self._in_use.copy(), at_lower=proposal.at_lower,
                              at_upper=proposal.at_upper)

@@ -306,6 +306,7 @@ class ControllerNode(Node):
                        'at_lower': ','.join(n for n, f in zip(PARAM_NAMES, step.at_lower) if f),
                        'at_upper': ','.join(n for n, f in zip(PARAM_NAMES, step.at_upper) if f)})
         values.update(counters)
+        values.update(conversions.supervisor_values(self._controller.adapter))
         status = conversions.diagnostic_status(
             STATUS_NAME, level, '; '.join(problems) if problems else 'ok', values)
         return conversions.diagnostic_array(stamp, [status])

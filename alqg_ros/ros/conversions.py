@@ -647,6 +647,39 @@ def twist_from_message(msg: TwistStamped, linear_limit: Optional[float] = None,
     return float(linear), float(angular)
 
 
+#: Names of the three parameters, as the diagnostics spell them.
+_PARAMETER_KEYS = ('k_f', 'k_bw_r', 'k_bw_l')
+
+
+def supervisor_values(adapter: object) -> Dict[str, int]:
+    """
+    Return the supervisor's decision counters of an adapter as diagnostic values.
+
+    Parameters
+    ----------
+    adapter : object
+        The controller's adapter; a ``'supervised'`` one has ``accepted`` and ``refused``
+        (per-parameter counts), other kinds have neither.
+
+    Returns
+    -------
+    dict of str to int
+        ``supervisor_accepts``, ``supervisor_refusals`` (totals) and
+        ``supervisor_refusals_<parameter>``; empty for an adapter without a supervisor.
+
+    """
+    accepted = getattr(adapter, 'accepted', None)
+    refused = getattr(adapter, 'refused', None)
+    if accepted is None or refused is None:
+        return {}
+    refused = [int(v) for v in refused]
+    values = {'supervisor_accepts': int(sum(int(v) for v in accepted)),
+              'supervisor_refusals': int(sum(refused))}
+    values.update({f'supervisor_refusals_{name}': count
+                   for name, count in zip(_PARAMETER_KEYS, refused)})
+    return values
+
+
 def diagnostic_status(name: str, level: int, message: str, values: Dict[str, object],
                       hardware_id: str = 'alqg_ros') -> DiagnosticStatus:
     """
