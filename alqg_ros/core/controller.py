@@ -41,8 +41,8 @@ from alqg_ros.core.kalman import (_ObserverDiscretiser, DISCRETISATIONS, PAPER_F
                                   PAPER_W)
 from alqg_ros.core.lqr import _FeedforwardMaps, _GainFormula, PAPER_Q, PAPER_R
 from alqg_ros.core.model import (_inverse_inertia, _state_matrix, _trusted_theta, C_MATRIX,
-                                 check_theta, DEFAULT_CONSTANTS, input_matrix, N_INPUTS,
-                                 N_STATES, RobotConstants)
+                                 check_theta, DEFAULT_CONSTANTS, INERTIA_MODELS, input_matrix,
+                                 N_INPUTS, N_STATES, RobotConstants)
 from alqg_ros.core.riccati import WarmCareSolver
 from alqg_ros.core.validation import as_array, as_matrix, positive_scalar
 import numpy as np
@@ -105,6 +105,11 @@ class ControllerConfig:
         ``'clamp'`` (default), ``'back_calculation'`` or ``'none'``; see the module docstring.
     anti_windup_time : float
         Tracking time constant of ``'back_calculation'`` in seconds, > 0 (default 5 ms).
+    design_model : str
+        The inertia model the controller designs from (:data:`~alqg_ros.core.model.
+        INERTIA_MODELS`): ``'paper'`` (eqs. 1.4-1.5, default) or ``'rigid_body'`` (the exact
+        Lagrangian with the wheels' translational mass and yaw inertia). It replaces the
+        ``inertia_model`` of ``constants``.
 
     """
 
@@ -123,10 +128,17 @@ class ControllerConfig:
     voltage_limit: Optional[float] = None
     anti_windup: str = 'clamp'
     anti_windup_time: float = 0.005
+    design_model: str = 'paper'
 
     def __post_init__(self) -> None:
         """Check every field; matrices must be symmetric, costs definite where required."""
         positive_scalar(self.dt, 'dt')
+        if self.design_model not in INERTIA_MODELS:
+            raise ParameterError(f'design_model must be one of {", ".join(INERTIA_MODELS)}, '
+                                 f'got {self.design_model!r}')
+        if self.constants.inertia_model != self.design_model:
+            object.__setattr__(self, 'constants', replace(
+                self.constants, inertia_model=self.design_model))
         object.__setattr__(self, 'theta0', check_theta(self.theta0, 'theta0'))
         for name, size, definite in (('q', N_STATES, False), ('r', N_INPUTS, True),
                                      ('w', N_STATES, True), ('process_noise', N_STATES, False)):

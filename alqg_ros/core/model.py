@@ -32,6 +32,11 @@ NOMINAL_THETA = np.array([0.0522, 20.0 * math.pi, 20.0 * math.pi])
 #: Output matrix of eq. 1.10: every state is measured.
 C_MATRIX = np.eye(N_STATES)
 
+#: Inertia models of :class:`RobotConstants` (``design_model`` of a controller):
+#: ``paper`` is eqs. 1.4-1.5 as printed; ``rigid_body`` is the exact Lagrangian of the same
+#: bodies, which adds the wheels' translational mass and their inertia about the vertical axis.
+INERTIA_MODELS = ('paper', 'rigid_body')
+
 
 @dataclass(frozen=True)
 class RobotConstants:
@@ -54,6 +59,11 @@ class RobotConstants:
         Sign in front of ``k_bw`` in eq. 1.8. The text of eq. 1.8 reads ``+k_bw tau`` while the
         matrix of eq. 1.9 has ``-K_bw``; the default ``-1.0`` follows eq. 1.9 (a stable
         first-order motor, as the word "bandwidth" implies). ``+1.0`` reproduces the text.
+    inertia_model : str
+        One of :data:`INERTIA_MODELS`: which inertia matrix :attr:`d1` and :attr:`d2` give.
+        ``'paper'`` (default) is eqs. 1.4-1.5; ``'rigid_body'`` is the exact rigid-body
+        Lagrangian of the body disk and two thin-disk wheels rolling without slip
+        (docs/physics.md).
 
     """
 
@@ -63,6 +73,7 @@ class RobotConstants:
     r: float = 0.05
     k_g: float = 0.5
     bandwidth_sign: float = -1.0
+    inertia_model: str = 'paper'
 
     def __post_init__(self) -> None:
         """Check that every constant is physical."""
@@ -71,6 +82,9 @@ class RobotConstants:
         if self.bandwidth_sign not in (-1.0, 1.0):
             raise ParameterError(
                 f'bandwidth_sign must be -1.0 or 1.0, got {self.bandwidth_sign!r}')
+        if self.inertia_model not in INERTIA_MODELS:
+            raise ParameterError(f'inertia_model must be one of {", ".join(INERTIA_MODELS)}, '
+                                 f'got {self.inertia_model!r}')
 
     @property
     def body_inertia(self) -> float:
@@ -83,15 +97,46 @@ class RobotConstants:
         return self.m_w * self.r ** 2 / 2.0
 
     @property
+    def wheel_yaw_inertia(self) -> float:
+        """Inertia of one thin-disk wheel about a diameter, m_w r^2 / 4, in kg m^2."""
+        return self.m_w * self.r ** 2 / 4.0
+
+    @property
+    def translating_mass(self) -> float:
+        """
+        Mass that moves with the forward speed, in kg.
+
+        ``m_b`` in eqs. 1.4-1.5 (``'paper'``); ``m_b + 2 m_w`` for ``'rigid_body'``.
+        """
+        if self.inertia_model == 'rigid_body':
+            return self.m_b + 2.0 * self.m_w
+        return self.m_b
+
+    @property
+    def yaw_inertia(self) -> float:
+        """
+        Inertia that turns with the yaw rate, about the vertical axis through the axle centre.
+
+        ``I_b`` in eqs. 1.4-1.5 (``'paper'``); for ``'rigid_body'`` also each wheel's own
+        inertia about a diameter and its mass at half the wheel base,
+        ``I_b + 2 (m_w r^2 / 4 + m_w d^2 / 4)``.
+        """
+        if self.inertia_model == 'rigid_body':
+            return self.body_inertia + 2.0 * (self.wheel_yaw_inertia
+                                              + self.m_w * self.d ** 2 / 4.0)
+        return self.body_inertia
+
+    @property
     def d1(self) -> float:
-        """Inertia term d_1 of eq. 1.4."""
-        return (self.m_b * self.r ** 2 / 4.0 + self.body_inertia * self.r ** 2 / self.d ** 2
-                + self.wheel_inertia)
+        """Inertia term d_1 of eq. 1.4 (with :attr:`translating_mass`, :attr:`yaw_inertia`)."""
+        return (self.translating_mass * self.r ** 2 / 4.0
+                + self.yaw_inertia * self.r ** 2 / self.d ** 2 + self.wheel_inertia)
 
     @property
     def d2(self) -> float:
-        """Coupling inertia term d_2 of eq. 1.5."""
-        return self.m_b * self.r ** 2 / 4.0 - self.body_inertia * self.r ** 2 / self.d ** 2
+        """Coupling inertia term d_2 of eq. 1.5 (same masses as :attr:`d1`)."""
+        return (self.translating_mass * self.r ** 2 / 4.0
+                - self.yaw_inertia * self.r ** 2 / self.d ** 2)
 
     @property
     def inertia_matrix(self) -> np.ndarray:

@@ -20,12 +20,15 @@ does not change the other.
 
 from dataclasses import dataclass, field
 import math
-from typing import Dict, Optional, Tuple
+from typing import Any, Dict, Optional, Tuple
 
 from alqg_ros.core.errors import InputTypeError, ParameterError
 from alqg_ros.core.model import (
     check_theta, DEFAULT_CONSTANTS, N_INPUTS, N_PARAMS, N_STATES, NOMINAL_THETA, RobotConstants,
     system_matrices)
+from alqg_ros.core.odometry import integrate_pose
+from alqg_ros.core.plant_effects import EffectsConfig
+from alqg_ros.core.plant_kinds import check_options
 from alqg_ros.core.timebase import step_time
 from alqg_ros.core.validation import ArrayLike, as_array, positive_scalar
 import numpy as np
@@ -263,7 +266,17 @@ class PlantConfig:
     seed : int
         Seed of the noise streams, >= 0.
     integrator : IntegratorOptions
-        Integration method and tolerances.
+        Integration method and tolerances (of the model plant).
+    kind : str
+        The plant kind (:func:`alqg_ros.core.plant_kinds.plant_kind_names`): ``'model'``
+        (this module, default) or a kind registered by a layer above core (``'mujoco'``).
+    options : mapping or tuple of (name, value) pairs
+        The kind's options (:class:`~alqg_ros.core.plant_kinds.OptionSpec` tables); checked
+        and completed with the defaults, stored as a tuple of pairs (read them with
+        :attr:`options_dict`).
+    effects : EffectsConfig
+        Kind-independent effects (encoder quantisation, delay, torque limit), all off by
+        default.
 
     """
 
@@ -275,9 +288,19 @@ class PlantConfig:
     process_noise_std: Tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     seed: int = 0
     integrator: IntegratorOptions = field(default_factory=IntegratorOptions)
+    kind: str = 'model'
+    options: Any = ()
+    effects: EffectsConfig = field(default_factory=EffectsConfig)
 
     def __post_init__(self) -> None:
         """Check every field and normalise arrays to tuples of floats."""
+        options = self.options
+        if isinstance(options, (tuple, list)):
+            options = dict(options)
+        object.__setattr__(self, 'options', tuple(check_options(self.kind, options).items()))
+        if not isinstance(self.effects, EffectsConfig):
+            raise InputTypeError(
+                f'effects must be an EffectsConfig, got {type(self.effects).__name__}')
         if not isinstance(self.constants, RobotConstants):
             raise InputTypeError(
                 f'constants must be a RobotConstants, got {type(self.constants).__name__}')
@@ -302,6 +325,11 @@ class PlantConfig:
                 "integrator method 'exact' cannot integrate a sine truth schedule; "
                 "use 'auto' or 'rk45'")
 
+    @property
+    def options_dict(self) -> Dict[str, Any]:
+        """Return the kind's options as a dict (every option, defaults filled in)."""
+        return dict(self.options)
+
 
 class Plant:
     """
@@ -324,7 +352,12 @@ class Plant:
         if not isinstance(config, PlantConfig):
             raise InputTypeError(
                 f'config must be a PlantConfig, got {type(config).__name__}')
+        if config.kind != 'model':
+            raise ParameterError(f'Plant is the model plant (kind model), got kind '
+                                 f'{config.kind!r}: build it with plant_kinds.make_plant')
         self._config = config
+        self._angles = np.zeros(2)
+        self._pose = (0.0, 0.0, 0.0)
         truth = config.truth
         a_nom, b = system_matrices(truth.nominal, config.constants)
         self._b = b
@@ -447,10 +480,66 @@ class Plant:
         if self._process_noise:
             x = x + self._process_std * math.sqrt(dt) * self._process_rng.standard_normal(
                 N_STATES)
-        self._x = np.asarray(x, dtype=np.float64)
+        x = np.asarray(x, dtype=np.float64)
+        # Wheel angles and pose: trapezoidal wheel rates, rolling without slip.
+        increments = 0.5 * dt * (self._x[:2] + x[:2])
+        self._angles = self._angles + increments
+        constants = self._config.constants
+        self._pose = integrate_pose(
+            self._pose, constants.r * (increments[0] + increments[1]) / 2.0,
+            constants.r * (increments[0] - increments[1]) / constants.d)
+        self._x = x
         self._k += 1
         self._y = None
         return self._x.copy()
+
+    def wheel_angles(self) -> np.ndarray:
+        """
+        Return the wheel angles ``[phi_r, phi_l]`` at ``t_k`` (trapezoidal rule of the rates).
+
+        Returns
+        -------
+        numpy.ndarray, shape (2,)
+            Angles in rad, 0 at step 0.
+
+        """
+        return self._angles.copy()
+
+    def true_pose(self) -> np.ndarray:
+        """
+        Return the body pose ``[x, y, yaw]``: the model's wheels roll without slip.
+
+        Returns
+        -------
+        numpy.ndarray, shape (3,)
+            m, m, rad; the origin at step 0.
+
+        """
+        return np.array(self._pose)
+
+    def slip(self) -> np.ndarray:
+        """
+        Return the wheel slip speeds: zero, the model has no floor.
+
+        Returns
+        -------
+        numpy.ndarray, shape (2,)
+            Zeros, m/s.
+
+        """
+        return np.zeros(2)
+
+    def counters(self) -> Dict[str, int]:
+        """
+        Return the integrator's counters for the run record.
+
+        Returns
+        -------
+        dict
+            ``rk_substeps`` and ``rk_rejected``.
+
+        """
+        return {'rk_substeps': self.rk_substeps, 'rk_rejected': self.rk_rejected}
 
     def state_matrix(self, scale: Tuple[float, float, float]) -> np.ndarray:
         """

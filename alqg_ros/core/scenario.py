@@ -144,6 +144,8 @@ def scenario_config(scenario: Scenario) -> Dict[str, Any]:
     variation: Dict[str, Any] = {'kind': truth.variation}
     for key in VARIATION_KEYS[truth.variation]:
         variation[key] = _plain(getattr(truth, key))
+    constants = _plain(plant.constants)
+    constants.pop('inertia_model')  # the truth's constants; controller.design_model is the model
     controller = {item.name: _plain(getattr(scenario.controller, item.name))
                   for item in dataclasses.fields(ControllerConfig)
                   if item.name not in CONTROLLER_FROM_ELSEWHERE}
@@ -155,7 +157,8 @@ def scenario_config(scenario: Scenario) -> Dict[str, Any]:
         'dt': scenario.dt,
         'reference': {'kind': 'square_wave', **_plain(scenario.reference)},
         'truth': {'theta': list(truth.nominal), 'x0': list(plant.x0), 'variation': variation},
-        'constants': _plain(plant.constants),
+        'constants': constants,
+        'plant': {'kind': plant.kind, **plant.options_dict, 'effects': _plain(plant.effects)},
         'noise': {'sensor_std': list(plant.sensor_noise_std),
                   'process_std': list(plant.process_noise_std), 'seed': plant.seed},
         'integrator': _plain(plant.integrator),

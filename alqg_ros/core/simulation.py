@@ -11,7 +11,7 @@ from typing import Callable, Dict, Optional
 
 from alqg_ros.core.controller import AdaptiveLqgController
 from alqg_ros.core.errors import InputTypeError
-from alqg_ros.core.plant import Plant
+from alqg_ros.core.plant_kinds import make_plant
 from alqg_ros.core.run_record import RunRecord, RunRecordBuilder
 from alqg_ros.core.scenario import Scenario, scenario_config
 from alqg_ros.core.timebase import step_time
@@ -43,7 +43,8 @@ def run_offline(scenario: Scenario, progress: Optional[ProgressCallback] = None,
         ``config`` (the resolved configuration, :func:`~alqg_ros.core.scenario.scenario_config`),
         ``n_steps``, ``riccati_fallbacks``, ``riccati_failures``, ``bound_hits_lower`` and
         ``bound_hits_upper`` (steps at which each parameter was projected onto a bound),
-        ``rk_substeps`` and ``rk_rejected`` of the plant integrator.
+        ``plant_kind`` and the plant's counters (``rk_substeps`` and ``rk_rejected`` of the
+        model plant's integrator; physics and effect counters of other kinds).
 
     Raises
     ------
@@ -55,7 +56,7 @@ def run_offline(scenario: Scenario, progress: Optional[ProgressCallback] = None,
         raise InputTypeError(f'scenario must be a Scenario, got {type(scenario).__name__}')
     dt = scenario.dt
     n = scenario.n_steps
-    plant = Plant(scenario.plant)
+    plant = make_plant(scenario.plant)  # any registered kind (core.plant_kinds)
     controller = AdaptiveLqgController(scenario.controller)
     builder = RunRecordBuilder(dt, capacity=n)
     fallbacks = failures = 0
@@ -87,8 +88,8 @@ def run_offline(scenario: Scenario, progress: Optional[ProgressCallback] = None,
         'riccati_failures': failures,
         'bound_hits_lower': hits_lower.tolist(),
         'bound_hits_upper': hits_upper.tolist(),
-        'rk_substeps': plant.rk_substeps,
-        'rk_rejected': plant.rk_rejected,
+        **plant.counters(),
+        'plant_kind': scenario.plant.kind,
         'runner': 'offline',
         'config': scenario_config(scenario),
     }

@@ -16,6 +16,8 @@ The schema (docs/scenarios.md has the full table) has one section per part of an
     constants: {m_b, m_w, d, r, k_g, bandwidth_sign}
     noise: {sensor_std, process_std, seed}
     integrator: {method, rtol, atol, max_substeps}
+    plant: {kind: model | mujoco, <the kind's options>, effects: {encoder_counts, delay_steps,
+            torque_limit}}     # optional; docs/physics.md
     controller: {theta0 (required), q, r, w, process_noise, ...}   # ControllerConfig fields
     adapter: {kind (required), gamma, bounds: {lower, upper}, friction_error, options}
 
@@ -43,10 +45,13 @@ from alqg_ros.core.errors import AlqgError, ScenarioError
 from alqg_ros.core.model import RobotConstants
 from alqg_ros.core.plant import (INTEGRATOR_METHODS, IntegratorOptions, PlantConfig,
                                  TruthSchedule, VARIATIONS)
+from alqg_ros.core.plant_effects import EffectsConfig
+from alqg_ros.core.plant_kinds import plant_kind, plant_kind_names
 from alqg_ros.core.reference import SquareWave
 from alqg_ros.core.scenario import (CONTROLLER_FROM_ELSEWHERE as _CONTROLLER_FROM_ELSEWHERE,
                                     Scenario, scenario_config, SCHEMA_VERSION,
                                     VARIATION_KEYS as _VARIATION_KEYS)
+import alqg_ros.plants  # noqa: F401 (registers the plant kinds outside core)
 import numpy as np
 import yaml
 
@@ -57,7 +62,9 @@ PAPER_SCENARIOS = ('known', 'uncertain', 'adapted', 'time_varying', 'time_varyin
 REFERENCE_KINDS = ('square_wave',)
 
 _TOP_KEYS = ('version', 'name', 'description', 'duration', 'dt', 'reference', 'truth',
-             'constants', 'noise', 'integrator', 'controller', 'adapter')
+             'constants', 'noise', 'integrator', 'plant', 'controller', 'adapter')
+#: Keys of ``plant.effects`` (:class:`~alqg_ros.core.plant_effects.EffectsConfig`).
+_EFFECT_KEYS = ('encoder_counts', 'delay_steps', 'torque_limit')
 
 PathLike = Union[str, os.PathLike]
 
@@ -336,6 +343,8 @@ def _build(source: str, data: Any, stem: str) -> Scenario:
     const = top.section('constants')
     fields = {}
     for key, default in _defaults(RobotConstants).items():
+        if key == 'inertia_model':
+            continue  # the truth is the plant kind's; the controller's is controller.design_model
         if key == 'bandwidth_sign':
             value = const.number(key, default=default)
             if value not in (-1.0, 1.0):
@@ -365,6 +374,8 @@ def _build(source: str, data: Any, stem: str) -> Scenario:
         max_substeps=integ.integer('max_substeps', default=10000, low=1))
     integ.finish(('method', 'rtol', 'atol', 'max_substeps'))
 
+    plant_kind, options, effects = _read_plant_section(top.section('plant'))
+
     adapter_reader = top.section('adapter', required=True)
     adapter = _read_dataclass(adapter_reader, AdapterConfig, AdapterConfig(), (),
                               required=('kind',))
@@ -384,13 +395,40 @@ def _build(source: str, data: Any, stem: str) -> Scenario:
 
     plant = PlantConfig(constants=constants, truth=truth, x0=x0, dt=dt,
                         sensor_noise_std=sensor_std, process_noise_std=process_std, seed=seed,
-                        integrator=integrator)
+                        integrator=integrator, kind=plant_kind, options=options, effects=effects)
     try:
         return Scenario(name=name, description=description, duration=duration, dt=dt,
                         reference=reference, plant=plant, controller=controller,
                         source=source)
     except (AlqgError, ValueError, TypeError) as error:
         raise ScenarioError(f'{source}: {error}') from error
+
+
+def _read_plant_section(reader: _Reader) -> Tuple[str, Dict[str, Any], EffectsConfig]:
+    """Read ``plant: {kind, <the kind's options>, effects: {...}}`` (default: the model)."""
+    kind = reader.string('kind', default='model', choices=plant_kind_names())
+    specs = plant_kind(kind).options
+    options: Dict[str, Any] = {}
+    for spec in specs:
+        if spec.choices is not None:
+            options[spec.name] = reader.string(spec.name, default=spec.default,
+                                               choices=spec.choices)
+        elif isinstance(spec.default, int):
+            options[spec.name] = reader.integer(
+                spec.name, default=spec.default, low=int(spec.low),
+                high=None if spec.high == math.inf else int(spec.high))
+        else:
+            options[spec.name] = reader.number(spec.name, default=spec.default, low=spec.low,
+                                               high=spec.high, low_open=spec.low_open)
+    effects_reader = reader.section('effects')
+    effects = EffectsConfig(
+        encoder_counts=effects_reader.integer('encoder_counts', default=0, low=0,
+                                              high=2 ** 31 - 1),
+        delay_steps=effects_reader.integer('delay_steps', default=0, low=0, high=10 ** 6),
+        torque_limit=effects_reader.number('torque_limit', default=0.0, low=0.0))
+    effects_reader.finish(_EFFECT_KEYS)
+    reader.finish(('kind',) + tuple(spec.name for spec in specs) + ('effects',))
+    return kind, options, effects
 
 
 def scenario_from_dict(data: Mapping[str, Any], source: str = '<dict>',
