@@ -181,3 +181,51 @@
       friction_error: mean
       # [controller] options of other adapter kinds (for example rls) as a JSON object; a string
       options_json: '{}'
+    # [controller] inertia model the controller designs from: paper (eqs. 1.4-1.5) or rigid_body
+    # (with the wheels' translational mass and yaw inertia); one of paper, rigid_body
+    design_model: paper
+    # [plant] header.frame_id of alqg/odom and alqg/ground_truth/odom; a string
+    odom_frame_id: odom
+    # [plant] child_frame_id of the odometry; a string
+    base_frame_id: base_link
+    plant:
+      # [plant] model (eqs. 1.2-1.11) or mujoco (rigid bodies on a floor, docs/physics.md); one of
+      # model, mujoco
+      kind: model
+      # [plant] mujoco: wheel-floor sliding friction coefficient (Coulomb, MuJoCo contact
+      # friction); 1.0 is rubber on a dry floor, a large value (100) makes slip impossible; a
+      # double in [0.0, 1000000.0]
+      friction: 1.0
+      # [plant] mujoco: dry (Coulomb) friction torque on each wheel joint in N m (MuJoCo
+      # frictionloss); 0: none, as in the paper; a double in [0.0, 1000.0]
+      coulomb: 0.0
+      # [plant] mujoco: breakaway torque of each wheel joint near rest in N m (applied instead of
+      # coulomb while |omega| < stiction_velocity); 0: same as coulomb; a double in [0.0, 1000.0]
+      stiction: 0.0
+      # [plant] mujoco: wheel rate in rad/s below which the stiction torque applies; a double in
+      # (0.0, 1000.0]
+      stiction_velocity: 0.05
+      # [plant] mujoco: physics steps per control period (timestep dt / substeps); an integer in
+      # [1, 1000]
+      substeps: 4
+      # [plant] mujoco: MuJoCo noslip solver iterations (removes the soft-contact creep; 0: off);
+      # an integer in [0, 1000]
+      noslip_iterations: 0
+      # [plant] mujoco: time constant of the soft contacts in s (MuJoCo solref; >= 2 physics
+      # steps); MuJoCo's default 0.02 lets a loaded wheel creep 1.7 % against rolling; a double in
+      # (0.0, 1.0]
+      contact_timeconst: 0.002
+      # [plant] mujoco: radius of the two frictionless caster balls in m; a double in (0.0, 1.0]
+      caster_radius: 0.02
+      # [plant] mujoco: simulated s the robot settles on its contacts (at rest) before step 0; a
+      # double in [0.0, 10.0]
+      settle_time: 0.2
+      effects:
+        # [plant] encoder counts per wheel revolution; rates from differenced counts (0: exact
+        # rates); an integer in [0, 2147483647]
+        encoder_counts: 0
+        # [plant] measurement delay in whole control periods; an integer in [0, 1000000]
+        delay_steps: 0
+        # [plant] motor torque limit in N m, enforced by the driver on the voltage (0: none); a
+        # double in [0.0, 1000000.0]
+        torque_limit: 0.0

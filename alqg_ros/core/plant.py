@@ -24,8 +24,8 @@ from typing import Any, Dict, Optional, Tuple
 
 from alqg_ros.core.errors import InputTypeError, ParameterError
 from alqg_ros.core.model import (
-    check_theta, DEFAULT_CONSTANTS, N_INPUTS, N_PARAMS, N_STATES, NOMINAL_THETA, RobotConstants,
-    system_matrices)
+    body_twist, check_theta, DEFAULT_CONSTANTS, N_INPUTS, N_PARAMS, N_STATES, NOMINAL_THETA,
+    RobotConstants, system_matrices)
 from alqg_ros.core.odometry import integrate_pose
 from alqg_ros.core.plant_effects import EffectsConfig
 from alqg_ros.core.plant_kinds import check_options
@@ -516,6 +516,18 @@ class Plant:
 
         """
         return np.array(self._pose)
+
+    def true_twist(self) -> np.ndarray:
+        """
+        Return the body twist of the true wheel rates (:func:`~alqg_ros.core.model.body_twist`).
+
+        Returns
+        -------
+        numpy.ndarray, shape (2,)
+            Forward speed in m/s, yaw rate in rad/s.
+
+        """
+        return np.array(body_twist(self._x[:2], self._config.constants))
 
     def slip(self) -> np.ndarray:
         """

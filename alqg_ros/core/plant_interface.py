@@ -51,6 +51,9 @@ class PlantInterface(Protocol):
     def true_pose(self) -> np.ndarray:
         """Return the true body pose ``[x, y, yaw]`` (m, m, rad) at ``t_k``."""
 
+    def true_twist(self) -> np.ndarray:
+        """Return the true body twist ``[forward speed, yaw rate]`` (m/s, rad/s) at ``t_k``."""
+
     def slip(self) -> np.ndarray:
         """Return each wheel's slip speed ``r omega - v_contact`` in m/s at ``t_k``."""
 

@@ -266,6 +266,20 @@ class MujocoPlant:
         c, s = math.cos(self._pose0[2]), math.sin(self._pose0[2])
         return np.array([c * x + s * y, -s * x + c * y, math.remainder(yaw, 2.0 * math.pi)])
 
+    def true_twist(self) -> np.ndarray:
+        """
+        Return the chassis twist: forward speed along its heading and yaw rate.
+
+        Returns
+        -------
+        numpy.ndarray, shape (2,)
+            m/s, rad/s.
+
+        """
+        qvel = self._data.qvel
+        yaw = self._planar_pose()[2]
+        return np.array([qvel[0] * math.cos(yaw) + qvel[1] * math.sin(yaw), qvel[5]])
+
     def slip(self) -> np.ndarray:
         """
         Return each wheel's slip speed ``r omega - v_wheel`` in m/s.
@@ -279,11 +293,8 @@ class MujocoPlant:
             ``[right, left]``.
 
         """
-        qvel = self._data.qvel
-        yaw = self._planar_pose()[2]
-        forward = qvel[0] * math.cos(yaw) + qvel[1] * math.sin(yaw)
-        yaw_rate = qvel[5]
-        rates = qvel[self._dofs]
+        forward, yaw_rate = self.true_twist().tolist()
+        rates = self._data.qvel[self._dofs]
         return np.array([self._r * rates[0] - (forward + yaw_rate * self._half_track),
                          self._r * rates[1] - (forward - yaw_rate * self._half_track)])
 

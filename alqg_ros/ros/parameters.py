@@ -174,6 +174,104 @@ def _robot_specs() -> List[ParamSpec]:
     ]
 
 
+def _plant_kind_specs() -> List[ParamSpec]:
+    """
+    Return ``plant.kind``, every registered kind's options and ``plant.effects.*``.
+
+    The options come from the kinds' own tables (:class:`alqg_ros.core.plant_kinds.OptionSpec`,
+    for example :data:`alqg_ros.plants.mujoco_options.MUJOCO_OPTIONS`), so a scenario file and
+    the plant node accept the same names and ranges.
+    """
+    import alqg_ros.plants  # noqa: F401 (registers the plant kinds outside core)
+    from alqg_ros.core.plant_kinds import plant_kind, plant_kind_names
+    kinds = plant_kind_names()
+    specs = [ParamSpec('plant.kind', 'string', 'model',
+                       'model (eqs. 1.2-1.11) or mujoco (rigid bodies on a floor, '
+                       'docs/physics.md)', choices=kinds)]
+    seen = set()
+    for kind in kinds:
+        for option in plant_kind(kind).options:
+            if option.name in seen:
+                continue
+            seen.add(option.name)
+            if option.choices is not None:
+                specs.append(ParamSpec(f'plant.{option.name}', 'string', option.default,
+                                       f'{kind}: {option.description}', choices=option.choices))
+                continue
+            integer = isinstance(option.default, int)
+            high = option.high if option.high != math.inf else (2 ** 31 - 1 if integer else 1e12)
+            specs.append(ParamSpec(
+                f'plant.{option.name}', 'integer' if integer else 'double', option.default,
+                f'{kind}: {option.description}', option.low, high, low_open=option.low_open))
+    specs += [
+        ParamSpec('plant.effects.encoder_counts', 'integer', 0,
+                  'encoder counts per wheel revolution; rates from differenced counts '
+                  '(0: exact rates)', 0, 2 ** 31 - 1),
+        ParamSpec('plant.effects.delay_steps', 'integer', 0,
+                  'measurement delay in whole control periods', 0, 10 ** 6),
+        ParamSpec('plant.effects.torque_limit', 'double', 0.0,
+                  'motor torque limit in N m, enforced by the driver on the voltage (0: none)',
+                  0.0, 1e6),
+        ParamSpec('odom_frame_id', 'string', 'odom',
+                  'header.frame_id of alqg/odom and alqg/ground_truth/odom'),
+        ParamSpec('base_frame_id', 'string', 'base_link', 'child_frame_id of the odometry'),
+    ]
+    return specs
+
+
+def plant_kind_config(values: Mapping[str, Any]) -> Dict[str, Any]:
+    """
+    Return the ``kind``, ``options`` and ``effects`` of a ``PlantConfig`` from parameters.
+
+    Parameters
+    ----------
+    values : mapping
+        Every parameter of :data:`PLANT_PARAMETERS`.
+
+    Returns
+    -------
+    dict
+        Keyword arguments of ``PlantConfig``.
+
+    """
+    from alqg_ros.core.plant_effects import EffectsConfig
+    from alqg_ros.core.plant_kinds import plant_kind
+    kind = values['plant.kind']
+    options = {option.name: values[f'plant.{option.name}']
+               for option in plant_kind(kind).options}
+    effects = EffectsConfig(encoder_counts=int(values['plant.effects.encoder_counts']),
+                            delay_steps=int(values['plant.effects.delay_steps']),
+                            torque_limit=float(values['plant.effects.torque_limit']))
+    return {'kind': kind, 'options': options, 'effects': effects}
+
+
+def plant_kind_parameters(config: Any) -> Dict[str, Any]:
+    """
+    Return the ``plant.*`` parameters of a ``PlantConfig`` (others of their defaults).
+
+    Parameters
+    ----------
+    config : alqg_ros.core.plant.PlantConfig
+        The plant.
+
+    Returns
+    -------
+    dict
+        Name -> value.
+
+    """
+    values = {spec.name: spec.default for spec in _plant_kind_specs()
+              if spec.name.startswith('plant.')}
+    values['plant.kind'] = str(config.kind)
+    for name, value in config.options:
+        values[f'plant.{name}'] = value
+    effects = config.effects
+    values.update({'plant.effects.encoder_counts': int(effects.encoder_counts),
+                   'plant.effects.delay_steps': int(effects.delay_steps),
+                   'plant.effects.torque_limit': float(effects.torque_limit)})
+    return values
+
+
 def _dt_spec() -> ParamSpec:
     """Return the control period parameter."""
     return ParamSpec('dt', 'double', 0.001, 'control period in s (the paper: 0.001)',
@@ -247,7 +345,7 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               0.0, 3600.0, low_open=True),
     ParamSpec('exit_when_done', 'bool', True,
               'whether the plant process exits after the last step (duration > 0)'),
-] + _robot_specs())
+] + _robot_specs() + _plant_kind_specs())
 
 #: Parameters of the controller node.
 CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
@@ -294,6 +392,10 @@ CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               choices=('clamp', 'back_calculation', 'none')),
     ParamSpec('anti_windup_time', 'double', 0.005, 'back-calculation time constant in s',
               0.0, 1e3, low_open=True),
+    ParamSpec('design_model', 'string', 'paper',
+              'inertia model the controller designs from: paper (eqs. 1.4-1.5) or rigid_body '
+              "(with the wheels' translational mass and yaw inertia)",
+              choices=('paper', 'rigid_body')),
     ParamSpec('mode', 'string', 'lockstep',
               'lockstep: one step per measurement, set-point of the same stamp; realtime: '
               'the newest measurement only (older ones are skipped), newest set-point at or '
@@ -562,7 +664,8 @@ def plant_config(values: Mapping[str, Any]) -> Any:
                        x0=tuple(values['x0']), dt=values['dt'],
                        sensor_noise_std=tuple(values['sensor_noise_std']),
                        process_noise_std=tuple(values['process_noise_std']),
-                       seed=int(values['seed']), integrator=integrator)
+                       seed=int(values['seed']), integrator=integrator,
+                       **plant_kind_config(values))
 
 
 def adapter_config(values: Mapping[str, Any], base: Any = None) -> Any:
@@ -628,7 +731,8 @@ def controller_config(values: Mapping[str, Any]) -> Any:
         integral_action=bool(values['integral_action']),
         integral_weight=tuple(values['integral_weight']),
         voltage_limit=values['voltage_limit'] if values['voltage_limit'] > 0.0 else None,
-        anti_windup=values['anti_windup'], anti_windup_time=values['anti_windup_time'])
+        anti_windup=values['anti_windup'], anti_windup_time=values['anti_windup_time'],
+        design_model=values['design_model'])
 
 
 def square_wave(values: Mapping[str, Any]) -> Any:
@@ -713,6 +817,7 @@ def plant_parameters(config: Any, duration: float) -> Dict[str, Any]:
         'integrator.max_substeps': int(config.integrator.max_substeps),
     }
     values.update(robot_parameters(config.constants))
+    values.update(plant_kind_parameters(config))
     return values
 
 
@@ -761,6 +866,7 @@ def controller_parameters(config: Any) -> Dict[str, Any]:
         'voltage_limit': 0.0 if limit is None else float(limit),
         'anti_windup': str(getattr(config, 'anti_windup', 'clamp')),
         'anti_windup_time': float(getattr(config, 'anti_windup_time', 0.005)),
+        'design_model': str(getattr(config, 'design_model', 'paper')),
     }
     values.update(robot_parameters(config.constants))
     return values

@@ -29,8 +29,18 @@ Before step 0 the plant waits (up to ``startup_timeout``) until a controller pub
 commands and ``expected_subscribers`` readers are matched on ``alqg/joint_states`` (and
 ``expected_truth_subscribers`` on the ground-truth topics), so nothing of step 0 is lost.
 
-Wheel angles (JointState.position) integrate the true wheel rates with the trapezoidal rule;
-they are for display and odometry only and never enter the control loop.
+Wheel angles (JointState.position) are the plant's true wheel angles (the model plant
+integrates its rates with the trapezoidal rule); they are for display only and never enter the
+control loop.
+
+The plant is any registered kind (parameter ``plant.kind``: ``model`` or ``mujoco``, with the
+kind's options ``plant.*`` and the effects ``plant.effects.*``), built by
+:func:`alqg_ros.core.plant_kinds.make_plant`. Every ``twist_period`` steps the node also
+publishes ``alqg/odom`` (``nav_msgs/Odometry`` as diff_drive_controller: the pose integrated
+from the measured wheel rates, :class:`alqg_ros.core.odometry.DiffDriveOdometry`, the twist of
+the measured rates, frames ``odom_frame_id`` / ``base_frame_id``) and beside it
+``alqg/ground_truth/odom``, the plant's true pose and twist (the MuJoCo chassis; for the model
+plant the rolling kinematics of its true rates), both only while someone subscribes.
 """
 
 import sys
@@ -39,11 +49,14 @@ from typing import Any, Dict, List, Optional
 
 from alqg_ros.core.errors import AlqgError, ParameterError
 from alqg_ros.core.model import body_twist
-from alqg_ros.core.plant import Plant
+from alqg_ros.core.odometry import DiffDriveOdometry
+from alqg_ros.core.plant_interface import PlantInterface
+from alqg_ros.core.plant_kinds import make_plant
 from alqg_ros.core.timebase import period_ns, step_count, step_stamp_ns
 from alqg_ros.ros import conversions
 from alqg_ros.ros.node_common import publish_if_subscribed, run_node, ThrottledLog
 from alqg_ros.ros.parameters import declare_node_parameters, plant_config, PLANT_PARAMETERS
+from alqg_ros.ros.odometry_conversions import Odometry, odometry_message
 from alqg_ros.ros.qos import qos, topic
 import numpy as np
 from rclpy.clock import Clock, ClockType
@@ -76,7 +89,7 @@ class PlantNode(Node):
                                                self._on_parameters)
         values = self._values
         try:
-            self._plant = Plant(plant_config(values))
+            self._plant = make_plant(plant_config(values))
         except AlqgError as error:
             raise ParameterError(f'node {self.get_name()!r}: {error}') from error
         self._dt = float(values['dt'])
@@ -97,6 +110,10 @@ class PlantNode(Node):
                                                  qos('joint_states'))
         self._pub_twist = self.create_publisher(conversions.TwistStamped, topic('body_twist'),
                                                 qos('body_twist'))
+        self._pub_odom = self.create_publisher(Odometry, topic('odom'), qos('odom'))
+        self._pub_truth_odom = self.create_publisher(
+            Odometry, topic('ground_truth_odom'), qos('ground_truth_odom'))
+        self._odometry = DiffDriveOdometry(self._plant.config.constants)
         self._pub_diag = self.create_publisher(conversions.DiagnosticArray, topic('diagnostics'),
                                                qos('diagnostics'))
         # raw: the command is read from its CDR bytes (conversions.command_from_cdr)
@@ -129,7 +146,7 @@ class PlantNode(Node):
 
     # ----------------------------------------------------------------------------------------
     @property
-    def plant(self) -> Plant:
+    def plant(self) -> PlantInterface:
         """Return the core Plant object, for reading its state."""
         return self._plant
 
@@ -209,6 +226,7 @@ class PlantNode(Node):
                               lambda: conversions.encode_array(plant.true_params()))
         if k % self._values['twist_period'] == 0:
             publish_if_subscribed(self._pub_twist, lambda: self._twist(stamp, x_true))
+            self._publish_odometry(stamp, y)
         self._published_at = time.monotonic()
         self._fresh_command = False
         self._waiting = True
@@ -220,10 +238,21 @@ class PlantNode(Node):
         linear, angular = body_twist(x_true[:2], self._plant.config.constants)
         return conversions.twist_message(stamp, linear, angular)
 
+    def _publish_odometry(self, stamp: int, y: np.ndarray) -> None:
+        """Publish the wheel odometry and the true pose (each only while subscribed)."""
+        plant, values = self._plant, self._values
+        frames = (values['odom_frame_id'], values['base_frame_id'])
+        publish_if_subscribed(self._pub_odom, lambda: odometry_message(
+            stamp, self._odometry.pose, np.array(body_twist(y[:2], plant.config.constants)),
+            *frames))
+        publish_if_subscribed(self._pub_truth_odom, lambda: odometry_message(
+            stamp, plant.true_pose(), plant.true_twist(), *frames))
+
     def _apply(self, u: np.ndarray) -> None:
         """Integrate over one period with ``u`` held; finish or publish the next step."""
         plant = self._plant
-        rates_before = plant.true_state[:2]
+        # odometry from velocity feedback: the measured rates of the step times dt
+        self._odometry.update(plant.measure()[:2] * self._dt)
         try:
             plant.step(u)
         except AlqgError as error:
@@ -233,7 +262,7 @@ class PlantNode(Node):
             self.get_logger().error(self._failure)
             self._finish()
             return
-        self._angles = self._angles + 0.5 * self._dt * (rates_before + plant.true_state[:2])
+        self._angles = plant.wheel_angles()
         self._waiting = False
         if self._n_steps is not None and plant.k >= self._n_steps:
             self._finish()

@@ -81,6 +81,8 @@ TOPICS = {
     'ground_truth': ('alqg/ground_truth/joint_states', data_qos),
     'ground_truth_params': ('alqg/ground_truth/params', data_qos),
     'body_twist': ('alqg/body_twist', data_qos),
+    'odom': ('alqg/odom', data_qos),
+    'ground_truth_odom': ('alqg/ground_truth/odom', data_qos),
     'command': ('alqg/command', data_qos),
     'reference': ('alqg/reference', latched_qos),
     'cmd_vel': ('alqg/cmd_vel', command_input_qos),
