@@ -217,6 +217,10 @@
       contact_timeconst: 0.002
       # [plant] mujoco: radius of the two frictionless caster balls in m; a double in (0.0, 1.0]
       caster_radius: 0.02
+      # [plant] mujoco: time constant of the caster contacts in s (MuJoCo solref): sprung casters
+      # softer than the tyres, so the drive wheels carry the weight (12.35 of 12.75 N each at rest
+      # with the defaults); the tyres use contact_timeconst; a double in (0.0, 1.0]
+      caster_timeconst: 0.02
       # [plant] mujoco: simulated s the robot settles on its contacts (at rest) before step 0; a
       # double in [0.0, 10.0]
       settle_time: 0.2

@@ -6,7 +6,8 @@ import sys
 
 
 CORE = pathlib.Path(__file__).resolve().parents[1] / 'alqg_ros' / 'core'
-FORBIDDEN = ('rclpy', 'yaml', 'matplotlib', 'rosidl_runtime_py', 'sensor_msgs', 'mcap')
+FORBIDDEN = ('rclpy', 'yaml', 'matplotlib', 'rosidl_runtime_py', 'sensor_msgs', 'mcap',
+             'mujoco')
 
 
 def test_core_modules_import_without_ros_yaml_or_matplotlib():

@@ -6,11 +6,14 @@ by :mod:`alqg_ros.plants.mjcf` from the robot constants. The engine is imported 
 ``mujoco`` plant is built, so scenario files are checked without it.
 """
 
+from alqg_ros.core.plant import PlantConfig
+from alqg_ros.core.plant_interface import PlantInterface
 from alqg_ros.core.plant_kinds import PlantKind, register_plant_kind
 from alqg_ros.plants.mujoco_options import MUJOCO_OPTIONS
 
 
-def _make_mujoco_plant(config):  # noqa: ANN001, ANN202 (a PlantConfig -> MujocoPlant)
+def _make_mujoco_plant(config: PlantConfig) -> PlantInterface:
+    """Import the engine and build the plant (only when a mujoco plant is asked for)."""
     from alqg_ros.plants.mujoco_plant import MujocoPlant
     return MujocoPlant(config)
 

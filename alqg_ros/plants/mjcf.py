@@ -12,8 +12,11 @@ Bodies (all inertias explicit, so the model's masses are exactly the constants):
   (eq. 1.2's viscous friction, set again every step when the truth varies), dry friction
   ``coulomb`` (``frictionloss``), collision shape a sphere of radius ``r`` (one contact under
   the axle, as a thin tyre has) with the floor's friction coefficient;
-- two caster balls on the chassis, ahead and behind the axle, frictionless (``condim = 1``)
-  and massless, which only keep the chassis level.
+- two caster balls on the chassis, ``0.4 d`` ahead and behind the axle, touching the floor,
+  frictionless (``condim = 1``) and massless, with contacts softer than the tyres'
+  (``caster_timeconst``, sprung casters): they keep the chassis level and the drive wheels
+  carry the weight (four rigid contacts under one rigid body share it in proportions set by
+  the contact softness alone; with equally stiff contacts the casters would take 74 %).
 
 The motors are ``motor`` actuators with gear 1 whose ``ctrl`` is the motor torque: the
 first-order motor of eq. 1.8 is integrated exactly by the plant and its mean torque over each
@@ -60,13 +63,15 @@ def robot_mjcf(constants: RobotConstants, options: Mapping[str, float], k_f: flo
     wheel_diameter = m_w * r ** 2 / 4.0
     caster = float(options['caster_radius'])
     caster_x = 0.4 * d
+    caster_z = caster - r
+    caster_solref = f'solref="{float(options["caster_timeconst"])!r} 1"'
     friction = float(options['friction'])
     coulomb = float(options['coulomb'])
     noslip = int(options['noslip_iterations'])
     solref = f'solref="{float(options["contact_timeconst"])!r} 1"'
 
     def wheel(name: str, side: float) -> str:
-        return f'''
+        return f"""
     <body name="{name}" pos="0 {side * d / 2.0!r} 0">
       <joint name="{name}_joint" type="hinge" axis="0 1 0" damping="{k_f!r}"
              frictionloss="{coulomb!r}"/>
@@ -74,9 +79,9 @@ def robot_mjcf(constants: RobotConstants, options: Mapping[str, float], k_f: flo
                 diaginertia="{wheel_diameter!r} {wheel_axle!r} {wheel_diameter!r}"/>
       <geom name="{name}_tyre" type="sphere" size="{r!r}" condim="3"
             friction="{friction!r} 0 0" priority="1" {solref}/>
-    </body>'''
+    </body>"""
 
-    return f'''<mujoco model="alqg_diff_drive">
+    return f"""<mujoco model="alqg_diff_drive">
   <option timestep="{timestep!r}" gravity="0 0 {-GRAVITY!r}" integrator="Euler"
           cone="elliptic" noslip_iterations="{noslip}"/>
   <worldbody>
@@ -86,9 +91,9 @@ def robot_mjcf(constants: RobotConstants, options: Mapping[str, float], k_f: flo
       <inertial pos="0 0 0" mass="{m_b!r}"
                 diaginertia="{body_tilt!r} {body_tilt!r} {body_yaw!r}"/>
       <geom name="front_caster" type="sphere" size="{caster!r}" mass="0"
-            pos="{caster_x!r} 0 {caster - r!r}" condim="1" priority="1" {solref}/>
+            pos="{caster_x!r} 0 {caster_z!r}" condim="1" priority="1" {caster_solref}/>
       <geom name="rear_caster" type="sphere" size="{caster!r}" mass="0"
-            pos="{-caster_x!r} 0 {caster - r!r}" condim="1" priority="1" {solref}/>
+            pos="{-caster_x!r} 0 {caster_z!r}" condim="1" priority="1" {caster_solref}/>
       {wheel('right_wheel', -1.0)}
       {wheel('left_wheel', 1.0)}
     </body>
@@ -98,4 +103,4 @@ def robot_mjcf(constants: RobotConstants, options: Mapping[str, float], k_f: flo
     <motor name="left_motor" joint="{WHEEL_JOINTS[1]}" gear="1"/>
   </actuator>
 </mujoco>
-'''
+"""

@@ -37,6 +37,11 @@ MUJOCO_OPTIONS: Tuple[OptionSpec, ...] = (
                0.0, 1.0, low_open=True),
     OptionSpec('caster_radius', 0.02, 'radius of the two frictionless caster balls in m',
                0.0, 1.0, low_open=True),
+    OptionSpec('caster_timeconst', 0.02,
+               'time constant of the caster contacts in s (MuJoCo solref): sprung casters '
+               'softer than the tyres, so the drive wheels carry the weight (12.35 of '
+               '12.75 N each at rest with the defaults); the tyres use contact_timeconst',
+               0.0, 1.0, low_open=True),
     OptionSpec('settle_time', 0.2,
                'simulated s the robot settles on its contacts (at rest) before step 0',
                0.0, 10.0),

@@ -19,7 +19,7 @@ rates of ``x0`` are set with the chassis moving as rolling without slip requires
 """
 
 import math
-from typing import Dict, Optional, Tuple
+from typing import Any, Dict, Optional, Tuple
 
 from alqg_ros.core.errors import InputTypeError, ParameterError
 from alqg_ros.core.model import N_INPUTS, N_STATES
@@ -63,10 +63,11 @@ class MujocoPlant:
         self._options = options
         self._substeps = int(options['substeps'])
         self._h = config.dt / self._substeps
-        if options['contact_timeconst'] < 2.0 * self._h:
-            raise ParameterError(
-                f'plant.contact_timeconst = {options["contact_timeconst"]} s must be >= 2 '
-                f'physics steps = {2.0 * self._h} s (MuJoCo would raise it silently)')
+        for name in ('contact_timeconst', 'caster_timeconst'):
+            if options[name] < 2.0 * self._h:
+                raise ParameterError(
+                    f'plant.{name} = {options[name]} s must be >= 2 physics steps = '
+                    f'{2.0 * self._h} s (MuJoCo would raise it silently)')
         theta0 = config.truth.theta(0.0)
         self.mjcf = robot_mjcf(config.constants, options, float(theta0[0]), self._h)
         self._model = mujoco.MjModel.from_xml_string(self.mjcf)
@@ -95,6 +96,8 @@ class MujocoPlant:
         self._y: Optional[np.ndarray] = None
         self.physics_steps = 0
         self.slip_steps = 0
+        self.longest_slip_steps = 0
+        self._slip_run = 0
         self.max_slip = 0.0
 
     # ----------------------------------------------------------------------------------------
@@ -104,13 +107,13 @@ class MujocoPlant:
         return self._config
 
     @property
-    def model(self):  # noqa: ANN201 (mujoco.MjModel)
-        """Return the MuJoCo model (read it; changing it changes the run)."""
+    def model(self) -> Any:
+        """Return the ``mujoco.MjModel`` (read it; changing it changes the run)."""
         return self._model
 
     @property
-    def data(self):  # noqa: ANN201 (mujoco.MjData)
-        """Return the MuJoCo data (read it; changing it changes the run)."""
+    def data(self) -> Any:
+        """Return the ``mujoco.MjData`` (read it; changing it changes the run)."""
         return self._data
 
     @property
@@ -207,7 +210,12 @@ class MujocoPlant:
         slip = max(abs(float(slip[0])), abs(float(slip[1])))
         if slip > self.max_slip:
             self.max_slip = slip
-        self.slip_steps += int(slip > SLIP_THRESHOLD)
+        if slip > SLIP_THRESHOLD:
+            self.slip_steps += 1
+            self._slip_run += 1
+            self.longest_slip_steps = max(self.longest_slip_steps, self._slip_run)
+        else:
+            self._slip_run = 0
         self._k += 1
         self._y = None
         return state
@@ -306,10 +314,12 @@ class MujocoPlant:
         -------
         dict
             ``physics_steps``, ``slip_steps`` (periods ending with a slip above
-            :data:`SLIP_THRESHOLD`) and ``max_slip_mm_s`` (the largest slip, mm/s, rounded).
+            :data:`SLIP_THRESHOLD`), ``longest_slip_steps`` (the longest run of them) and
+            ``max_slip_mm_s`` (the largest slip, mm/s, rounded).
 
         """
         return {'physics_steps': self.physics_steps, 'slip_steps': self.slip_steps,
+                'longest_slip_steps': self.longest_slip_steps,
                 'max_slip_mm_s': int(round(self.max_slip * 1e3))}
 
 

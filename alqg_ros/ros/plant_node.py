@@ -55,8 +55,8 @@ from alqg_ros.core.plant_kinds import make_plant
 from alqg_ros.core.timebase import period_ns, step_count, step_stamp_ns
 from alqg_ros.ros import conversions
 from alqg_ros.ros.node_common import publish_if_subscribed, run_node, ThrottledLog
-from alqg_ros.ros.parameters import declare_node_parameters, plant_config, PLANT_PARAMETERS
 from alqg_ros.ros.odometry_conversions import Odometry, odometry_message
+from alqg_ros.ros.parameters import declare_node_parameters, plant_config, PLANT_PARAMETERS
 from alqg_ros.ros.qos import qos, topic
 import numpy as np
 from rclpy.clock import Clock, ClockType
