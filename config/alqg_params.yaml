@@ -50,6 +50,9 @@
     # [plant] publish the plant status on /diagnostics every this many steps; an integer in [1,
     # 1000000000]
     diagnostics_period: 100
+    # [plant] sim s after a rejected or missed command during which /diagnostics stays WARN
+    # (counters stay cumulative; the level returns to OK after it); a double in [0.0, 10000000.0]
+    diagnostics_window: 1.0
     # [plant] wall-clock s to wait for the controller and the subscribers before step 0; a double
     # in (0.0, 3600.0]
     startup_timeout: 30.0
@@ -76,6 +79,10 @@
     anti_windup: clamp
     # [controller] back-calculation time constant in s; a double in (0.0, 1000.0]
     anti_windup_time: 0.005
+    # [controller] steps between the estimates of a step and the first command with the gains
+    # designed from them (0: the paper's per-step design; lockstep only, realtime runs the design
+    # beside the control law); an integer in [0, 1000000]
+    design_delay: 0
     # [controller] publish alqg/params every this many steps (and at once when its level changes);
     # param_estimates is published every step; an integer in [1, 1000000000]
     params_period: 10

@@ -340,6 +340,10 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     ParamSpec('diagnostics_period', 'integer', 100,
               'publish the plant status on /diagnostics every this many steps', 1, 10 ** 9,
               dynamic=True),
+    ParamSpec('diagnostics_window', 'double', 1.0,
+              'sim s after a rejected or missed command during which /diagnostics stays WARN '
+              '(counters stay cumulative; the level returns to OK after it)', 0.0, 1e7,
+              dynamic=True),
     ParamSpec('startup_timeout', 'double', 30.0,
               'wall-clock s to wait for the controller and the subscribers before step 0',
               0.0, 3600.0, low_open=True),
@@ -396,6 +400,10 @@ CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               'inertia model the controller designs from: paper (eqs. 1.4-1.5) or rigid_body '
               "(with the wheels' translational mass and yaw inertia)",
               choices=('paper', 'rigid_body')),
+    ParamSpec('design_delay', 'integer', 0,
+              'steps between the estimates of a step and the first command with the gains '
+              "designed from them (0: the paper's per-step design; lockstep only, realtime "
+              'runs the design beside the control law)', 0, 10 ** 6),
     ParamSpec('mode', 'string', 'lockstep',
               'lockstep: one step per measurement, set-point of the same stamp; realtime: '
               'the newest measurement only (older ones are skipped), newest set-point at or '
@@ -732,7 +740,8 @@ def controller_config(values: Mapping[str, Any]) -> Any:
         integral_weight=tuple(values['integral_weight']),
         voltage_limit=values['voltage_limit'] if values['voltage_limit'] > 0.0 else None,
         anti_windup=values['anti_windup'], anti_windup_time=values['anti_windup_time'],
-        design_model=values['design_model'])
+        design_model=values['design_model'],
+        design_delay=int(values['design_delay']))
 
 
 def square_wave(values: Mapping[str, Any]) -> Any:
@@ -867,6 +876,7 @@ def controller_parameters(config: Any) -> Dict[str, Any]:
         'anti_windup': str(getattr(config, 'anti_windup', 'clamp')),
         'anti_windup_time': float(getattr(config, 'anti_windup_time', 0.005)),
         'design_model': str(getattr(config, 'design_model', 'paper')),
+        'design_delay': int(getattr(config, 'design_delay', 0)),
     }
     values.update(robot_parameters(config.constants))
     return values
