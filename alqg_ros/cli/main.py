@@ -15,6 +15,7 @@ SUBCOMMANDS = {
     'run': ('alqg_ros.cli.run', 'run scenarios through the ROS 2 node graph'),
     'report': ('alqg_ros.cli.report', 'turn recorded bags into figures, metrics and tables'),
     'compare': ('alqg_ros.cli.compare', 'run every experiment with every adapter, side by side'),
+    'sweep': ('alqg_ros.cli.sweep', 'Monte Carlo sweep of a scenario on Dask (docs/sweeps.md)'),
 }
 
 

@@ -8,15 +8,17 @@ Examples
     alqg sim --scenario all --out out/sim          # the paper's five experiments
     alqg sim --scenario adapted --out out/adapted --no-plots
     alqg sim --scenario config/my_run.yaml --out out/mine
+    alqg sim --from-sweep out/robust --row 123 --out out/row123   # one row of a sweep
 
 """
 
 import argparse
 import sys
-from typing import Dict
+from typing import Dict, List
 
-from alqg_ros.core.errors import AlqgError
+from alqg_ros.core.errors import AlqgError, ScenarioError
 from alqg_ros.core.run_record import RunRecord
+from alqg_ros.core.scenario import Scenario
 from alqg_ros.core.simulation import run_offline
 from alqg_ros.experiments.outputs import write_outputs
 from alqg_ros.experiments.scenario_file import resolve_scenarios
@@ -42,6 +44,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "'all' for the paper's five (default: all)")
     parser.add_argument('--out', default='out/sim', metavar='DIR',
                         help='output directory (default: out/sim)')
+    parser.add_argument('--from-sweep', metavar='DIR',
+                        help='run one row of a sweep out dir instead (with --row)')
+    parser.add_argument('--row', type=int, metavar='RUN_ID',
+                        help='the run_id of the row to re-run (with --from-sweep)')
     parser.add_argument('--no-plots', action='store_true', help='skip the PNG figures')
     parser.add_argument('--progress', choices=('auto', 'always', 'never'), default='auto',
                         help='progress bar on long runs: auto (terminal only), always, never')
@@ -62,6 +68,18 @@ def _progress_bar(name: str, steps: int, mode: str):
     return bar, callback
 
 
+def _selected_scenarios(args: argparse.Namespace) -> List[Scenario]:
+    """Return the scenarios of ``--scenario``, or the one of ``--from-sweep DIR --row N``."""
+    from_sweep = getattr(args, 'from_sweep', None)
+    row = getattr(args, 'row', None)
+    if (from_sweep is None) != (row is None):
+        raise ScenarioError('--from-sweep DIR and --row RUN_ID go together')
+    if from_sweep is None:
+        return resolve_scenarios(args.scenario)
+    from alqg_ros.sweep.table import row_scenario
+    return [row_scenario(from_sweep, row)]
+
+
 def run(args: argparse.Namespace) -> int:
     """
     Run ``alqg sim``.
@@ -78,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
 
     """
     try:
-        scenarios = resolve_scenarios(args.scenario)
+        scenarios = _selected_scenarios(args)
     except AlqgError as error:
         print(f'alqg sim: {error}', file=sys.stderr)
         return 2

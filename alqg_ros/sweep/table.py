@@ -1,0 +1,350 @@
+"""
+The results of a sweep on disk: Parquet batches written as they complete, and the merged table.
+
+Layout of an out dir::
+
+    DIR/sweep.json            the spec as written, its source, the design's fingerprint
+    DIR/batches/*.parquet     one file per finished batch (written atomically: temp + rename)
+    DIR/results.parquet       every run once, sorted by run_id (merged from batches/)
+    DIR/summary.md, DIR/*.png the report (alqg_ros.sweep.report)
+
+The batches are the journal: a run is done when its row is in a batch file, so a resumed sweep
+reads their ``run_id`` columns and runs only the others. Every batch has the same schema (fixed
+columns, one ``in:<path>`` column per swept scalar, one float64 column per metric).
+"""
+
+import hashlib
+import json
+import os
+from pathlib import Path
+from typing import Any, Dict, Iterable, List, Mapping, Set, Tuple, Union
+
+from alqg_ros.core.errors import ScenarioError
+from alqg_ros.core.metrics import METRIC_DEFINITIONS
+from alqg_ros.core.scenario import Scenario
+from alqg_ros.experiments.scenario_file import scenario_from_dict
+from alqg_ros.sweep.runner import INPUT_PREFIX
+from alqg_ros.sweep.sampler import column_type, run_inputs, value_columns
+from alqg_ros.sweep.spec import SweepSpec
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+
+SPEC_JSON = 'sweep.json'
+BATCH_DIR = 'batches'
+RESULTS = 'results.parquet'
+
+_ARROW_TYPES = {'float': pa.float64(), 'int': pa.int64(), 'str': pa.string(),
+                'bool': pa.bool_()}
+_FIXED = (('run_id', pa.int64()), ('grid_index', pa.int64()), ('sample', pa.int64()),
+          ('session', pa.int64()), ('status', pa.string()), ('error', pa.string()),
+          ('adapter_kind', pa.string()), ('noise_seed', pa.int64()), ('scenario', pa.string()),
+          ('elapsed_s', pa.float64()), ('worker', pa.string()))
+
+PathLike = Union[str, os.PathLike]
+
+
+def table_schema(spec: SweepSpec) -> pa.Schema:
+    """
+    Return the Arrow schema of the sweep's rows.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+
+    Returns
+    -------
+    pyarrow.Schema
+        Fixed columns, then the ``in:`` input columns (typed by the first run's values), then
+        the metrics.
+
+    """
+    fields = [pa.field(name, kind) for name, kind in _FIXED]
+    first = run_inputs(spec.design, 0)
+    for path, value in first.values.items():
+        for column, scalar in value_columns(path, value).items():
+            fields.append(pa.field(INPUT_PREFIX + column, _ARROW_TYPES[column_type(scalar)]))
+    fields.extend(pa.field(name, pa.float64()) for name in METRIC_DEFINITIONS)
+    return pa.schema(fields)
+
+
+def input_columns(schema: pa.Schema) -> List[str]:
+    """
+    Return the names of the swept-input columns of a results schema.
+
+    Parameters
+    ----------
+    schema : pyarrow.Schema
+        A results schema.
+
+    Returns
+    -------
+    list of str
+        The ``in:<path>`` columns, in order.
+
+    """
+    return [name for name in schema.names if name.startswith(INPUT_PREFIX)]
+
+
+def rows_to_table(rows: Iterable[Mapping[str, Any]], schema: pa.Schema) -> pa.Table:
+    """
+    Turn row dicts into a table of the sweep's schema.
+
+    Parameters
+    ----------
+    rows : iterable of mapping
+        Rows from :func:`alqg_ros.sweep.runner.run_batch`.
+    schema : pyarrow.Schema
+        The sweep's schema.
+
+    Returns
+    -------
+    pyarrow.Table
+        The rows (a missing column is null).
+
+    """
+    return pa.Table.from_pylist(list(rows), schema=schema)
+
+
+def fingerprint(spec: SweepSpec) -> str:
+    """
+    Return a hash of everything that decides a sweep's runs.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+
+    Returns
+    -------
+    str
+        SHA-256 of the design (base configuration, grid, random parameters, samples, seed)
+        and the failure rule; the spec's name, description and batch size do not count.
+
+    """
+    design = spec.design
+    content = {
+        'base': design.base, 'samples': design.samples, 'seed': design.seed,
+        'grid': [[axis.path, list(axis.values)] for axis in design.grid],
+        'random': [[p.path, p.distribution.kind, list(p.distribution.args)]
+                   for p in design.random],
+        'failure': [spec.failure.metric, spec.failure.above, spec.failure.diverged_above]}
+    text = json.dumps(content, sort_keys=True)
+    return hashlib.sha256(text.encode('utf-8')).hexdigest()
+
+
+def prepare_out_dir(spec: SweepSpec, out_dir: PathLike) -> Path:
+    """
+    Create the out dir, or check that it holds the results of this very spec.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+        The sweep.
+    out_dir : str or os.PathLike
+        The directory.
+
+    Returns
+    -------
+    pathlib.Path
+        The directory.
+
+    Raises
+    ------
+    ScenarioError
+        If it holds the results of a sweep with another design (name the other spec, and
+        refuse, rather than mix two studies in one table).
+
+    """
+    directory = Path(out_dir)
+    (directory / BATCH_DIR).mkdir(parents=True, exist_ok=True)
+    record = directory / SPEC_JSON
+    digest = fingerprint(spec)
+    if record.is_file():
+        existing = json.loads(record.read_text(encoding='utf-8'))
+        if existing.get('fingerprint') != digest:
+            raise ScenarioError(
+                f'{directory}: holds the results of another sweep ({existing.get("source")}, '
+                f'{existing.get("n_runs")} runs); choose another --out or remove it')
+        return directory
+    _atomic_write_text(record, json.dumps({
+        'name': spec.name, 'source': spec.source, 'n_runs': spec.n_runs, 'fingerprint': digest,
+        'spec': spec.data}, indent=2, sort_keys=True, default=str) + '\n')
+    return directory
+
+
+def batch_files(out_dir: PathLike) -> List[Path]:
+    """
+    Return the finished batch files of an out dir.
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        The directory.
+
+    Returns
+    -------
+    list of pathlib.Path
+        Sorted by name.
+
+    """
+    return sorted((Path(out_dir) / BATCH_DIR).glob('*.parquet'))
+
+
+def done_runs(out_dir: PathLike) -> Tuple[Set[int], int]:
+    """
+    Return the run ids already written and the number of the next session.
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        The directory.
+
+    Returns
+    -------
+    set of int
+        Runs with a row in a batch file.
+    int
+        One more than the largest session number found (0 when nothing is written).
+
+    Raises
+    ------
+    ScenarioError
+        If a run has two rows (two sweeps wrote into the same directory at once).
+
+    """
+    done: Set[int] = set()
+    session = -1
+    for path in batch_files(out_dir):
+        table = pq.read_table(path, columns=['run_id', 'session'])
+        ids = table.column('run_id').to_pylist()
+        twice = done.intersection(ids)
+        if twice or len(set(ids)) != len(ids):
+            raise ScenarioError(f'{path}: run(s) {sorted(twice)[:5]} already written by another '
+                                'batch; two sweeps wrote into this directory')
+        done.update(ids)
+        if table.num_rows:
+            session = max(session, max(table.column('session').to_pylist()))
+    return done, session + 1
+
+
+def write_batch(out_dir: PathLike, table: pa.Table, name: str) -> Path:
+    """
+    Write one finished batch atomically (a reader never sees half a file).
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        The directory.
+    table : pyarrow.Table
+        The batch's rows.
+    name : str
+        File stem, unique within the directory.
+
+    Returns
+    -------
+    pathlib.Path
+        The written file.
+
+    """
+    path = Path(out_dir) / BATCH_DIR / f'{name}.parquet'
+    temporary = path.with_suffix('.parquet.tmp')
+    pq.write_table(table, temporary, compression='zstd')
+    os.replace(temporary, path)
+    return path
+
+
+def merge_batches(out_dir: PathLike, schema: pa.Schema) -> pa.Table:
+    """
+    Merge every batch into ``results.parquet``, sorted by run id.
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        The directory.
+    schema : pyarrow.Schema
+        The sweep's schema.
+
+    Returns
+    -------
+    pyarrow.Table
+        The merged table (also written to ``DIR/results.parquet``).
+
+    """
+    tables = [pq.read_table(path, schema=schema) for path in batch_files(out_dir)]
+    merged = pa.concat_tables(tables) if tables else schema.empty_table()
+    merged = merged.sort_by('run_id')
+    target = Path(out_dir) / RESULTS
+    temporary = target.with_suffix('.parquet.tmp')
+    pq.write_table(merged, temporary, compression='zstd')
+    os.replace(temporary, target)
+    return merged
+
+
+def read_row(out_dir: PathLike, run_id: int) -> Dict[str, Any]:
+    """
+    Return the row of one run from ``results.parquet`` (or the batches before the merge).
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        A sweep's out dir.
+    run_id : int
+        The run.
+
+    Returns
+    -------
+    dict
+        Column -> value; ``row['scenario']`` is the run's configuration as JSON.
+
+    Raises
+    ------
+    ScenarioError
+        If the directory holds no sweep or no such run.
+
+    """
+    directory = Path(out_dir)
+    sources = [directory / RESULTS] if (directory / RESULTS).is_file() else batch_files(
+        directory)
+    if not sources:
+        raise ScenarioError(f'{directory}: no sweep results here ({RESULTS} or '
+                            f'{BATCH_DIR}/*.parquet)')
+    for path in sources:
+        table = pq.read_table(path, filters=[('run_id', '=', int(run_id))])
+        if table.num_rows:
+            return table.to_pylist()[0]
+    raise ScenarioError(f'{directory}: no run {run_id} in the results')
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    temporary = path.with_suffix(path.suffix + '.tmp')
+    temporary.write_text(text, encoding='utf-8')
+    os.replace(temporary, path)
+
+
+def row_scenario(out_dir: PathLike, run_id: int) -> Scenario:
+    """
+    Return the scenario of one row of a sweep, to re-run it (``alqg sim --from-sweep``).
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        A sweep's out dir.
+    run_id : int
+        The run.
+
+    Returns
+    -------
+    Scenario
+        Built from the row's recorded configuration, exactly as the worker built it (so its
+        metrics equal the row's bit for bit).
+
+    Raises
+    ------
+    ScenarioError
+        If there is no such row, or its configuration was refused (status ``invalid``).
+
+    """
+    row = read_row(out_dir, run_id)
+    return scenario_from_dict(json.loads(row['scenario']), source=f'{out_dir} run {run_id}')
