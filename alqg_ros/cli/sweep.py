@@ -1,6 +1,8 @@
 """
 ``alqg sweep``: a Monte Carlo sweep of a scenario on Dask (issue 12, docs/sweeps.md).
 
+The same command on the same ``--out`` resumes: runs with a row are skipped.
+
 Examples
 --------
 ::
@@ -10,7 +12,6 @@ Examples
     dask scheduler &  dask worker tcp://127.0.0.1:8786 &
     alqg sweep SPEC.yaml --out out/big --scheduler tcp://127.0.0.1:8786
 
-The same command on the same ``--out`` resumes: runs with a row are skipped.
 """
 
 import argparse
