@@ -11,7 +11,7 @@ from typing import Callable, Dict, Optional
 
 from alqg_ros.core.controller import AdaptiveLqgController
 from alqg_ros.core.errors import InputTypeError
-from alqg_ros.core.plant import Plant
+from alqg_ros.core.plant_kinds import make_plant
 from alqg_ros.core.run_record import RunRecord, RunRecordBuilder
 from alqg_ros.core.scenario import Scenario, scenario_config
 from alqg_ros.core.timebase import step_time
@@ -45,7 +45,8 @@ def run_offline(scenario: Scenario, progress: Optional[ProgressCallback] = None,
         ``bound_hits_upper`` (steps at which each parameter was projected onto a bound),
         ``supervisor_accepted`` and ``supervisor_refused`` (decisions per parameter of a
         ``'supervised'`` adapter, zeros for other kinds),
-        ``rk_substeps`` and ``rk_rejected`` of the plant integrator.
+        ``plant_kind`` and the plant's counters (``rk_substeps`` and ``rk_rejected`` of the
+        model plant's integrator; physics and effect counters of other kinds).
 
     Raises
     ------
@@ -57,7 +58,7 @@ def run_offline(scenario: Scenario, progress: Optional[ProgressCallback] = None,
         raise InputTypeError(f'scenario must be a Scenario, got {type(scenario).__name__}')
     dt = scenario.dt
     n = scenario.n_steps
-    plant = Plant(scenario.plant)
+    plant = make_plant(scenario.plant)  # any registered kind (core.plant_kinds)
     controller = AdaptiveLqgController(scenario.controller)
     builder = RunRecordBuilder(dt, capacity=n)
     fallbacks = failures = 0
@@ -91,8 +92,8 @@ def run_offline(scenario: Scenario, progress: Optional[ProgressCallback] = None,
         'bound_hits_upper': hits_upper.tolist(),
         'supervisor_accepted': _counter(controller.adapter, 'accepted'),
         'supervisor_refused': _counter(controller.adapter, 'refused'),
-        'rk_substeps': plant.rk_substeps,
-        'rk_rejected': plant.rk_rejected,
+        **plant.counters(),
+        'plant_kind': scenario.plant.kind,
         'runner': 'offline',
         'config': scenario_config(scenario),
     }
