@@ -13,7 +13,7 @@ from alqg_ros.core.model import NOMINAL_THETA
 from alqg_ros.core.noise_aware_adapter import NoiseAwareAdapter, NoiseAwareOptions
 from alqg_ros.core.plant import Plant, PlantConfig
 from alqg_ros.core.simulation import run_offline
-from alqg_ros.core.supervised_adapter import SupervisedAdapter, SupervisorOptions
+from alqg_ros.core.supervised_adapter import SupervisedAdapter
 from alqg_ros.experiments.scenario_file import load_scenario, scenario_from_dict, scenario_to_dict
 import numpy as np
 import pytest
