@@ -188,7 +188,11 @@ def test_record_writes_one_bag_per_scenario_and_a_report_equal_to_the_run(tmp_pa
     report_metrics = json.loads((out / 'report' / 'metrics.json').read_text())
     assert set(run_metrics) == set(report_metrics) == {'adapted', 'known'}
     for name, values in run_metrics.items():
+        # the run adds its adaptation summary (issue 11), which a bag does not carry
+        assert {'time_on_bound_k_f', 'projections', 'supervisor_refusals'} <= set(values)
         for key, value in values.items():
+            if key not in report_metrics[name]:
+                continue
             if value is None:  # a metric that is undefined for this run (NaN)
                 assert report_metrics[name][key] is None, (name, key)
             else:
