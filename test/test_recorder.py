@@ -115,7 +115,7 @@ def test_in_process_recorder_keeps_every_message_and_readers_agree(tmp_path, typ
         assert channel.metadata['topic_type_hash'] == definitions.type_hash(type_name)
         offered = yaml.safe_load(channel.metadata['offered_qos_profiles'])
         assert len(offered) == 1 and offered[0]['reliability'] == 'reliable'
-        latched = channel.topic in ('/clock', '/alqg/reference')
+        latched = channel.topic == '/alqg/reference'
         assert offered[0]['durability'] == ('transient_local' if latched else 'volatile')
 
 

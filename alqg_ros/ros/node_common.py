@@ -10,6 +10,7 @@ import time
 from typing import Any, Callable, List, Optional, Sequence
 
 from alqg_ros.core.errors import AlqgError
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
 
 class ThrottledLog:
@@ -52,6 +53,52 @@ class ThrottledLog:
             self._last[key] = now
         else:
             self._suppressed[key] = self._suppressed.get(key, 0) + 1
+
+
+def _matches(offered: Any, requested: Any) -> bool:
+    """
+    Return whether a subscription's reliability and durability accept a publisher's.
+
+    (rclpy's ``qos_check_compatible`` refuses every discovered profile here: they carry
+    infinite deadline and lease durations where the local profile has the defaults.)
+    """
+    if (requested.reliability == ReliabilityPolicy.RELIABLE
+            and offered.reliability == ReliabilityPolicy.BEST_EFFORT):
+        return False
+    return not (requested.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                and offered.durability == DurabilityPolicy.VOLATILE)
+
+
+def subscriber_nodes(node: Any, publisher: Any) -> int:
+    """
+    Return how many nodes read ``publisher``'s topic (each once), or 0 while one is unmatched.
+
+    ``Publisher.get_subscription_count()`` counts subscriptions, and a node may hold several on
+    one topic (the reference subscribes to ``/clock`` twice: best effort as ROS time sources
+    do, and reliable for lockstep). This counts the distinct nodes of the discovered
+    subscriptions whose reliability and durability match the publisher's, and answers 0 while fewer
+    subscriptions are matched than discovered (the graph cache and the DDS match are updated
+    separately), so a count of n means that n nodes receive what is published next.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The publisher's node (for the graph query).
+    publisher : rclpy.publisher.Publisher
+        The publisher.
+
+    Returns
+    -------
+    int
+        The number of distinct reading nodes.
+
+    """
+    offered = publisher.qos_profile
+    infos = [info for info in node.get_subscriptions_info_by_topic(publisher.topic_name)
+             if _matches(offered, info.qos_profile)]
+    if publisher.get_subscription_count() < len(infos):
+        return 0
+    return len({(info.node_namespace, info.node_name) for info in infos})
 
 
 def publish_if_subscribed(publisher: Any, build: Callable[[], Any]) -> bool:

@@ -43,7 +43,8 @@ from alqg_ros.core.model import body_twist
 from alqg_ros.core.plant import Plant
 from alqg_ros.core.timebase import period_ns, step_count, step_stamp_ns
 from alqg_ros.ros import conversions
-from alqg_ros.ros.node_common import publish_if_subscribed, run_node, ThrottledLog
+from alqg_ros.ros.node_common import (publish_if_subscribed, run_node, subscriber_nodes,
+                                      ThrottledLog)
 from alqg_ros.ros.parameters import declare_node_parameters, plant_config, PLANT_PARAMETERS
 from alqg_ros.ros.plant_status import plant_status_level
 from alqg_ros.ros.qos import qos, topic
@@ -169,7 +170,7 @@ class PlantNode(Node):
         if truth_needed:
             ready = ready and min(self._pub_truth.get_subscription_count(),
                                   self._pub_truth_params.get_subscription_count(),
-                                  self._pub_clock.get_subscription_count()) >= truth_needed
+                                  subscriber_nodes(self, self._pub_clock)) >= truth_needed
         if not ready:
             waited = time.monotonic() - self._created_at
             if waited > self._values['startup_timeout']:

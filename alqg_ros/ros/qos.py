@@ -5,11 +5,19 @@ QoS profiles of the alqg_ros topics (the reasons are in ``docs/ros_graph.md``).
   keep_last 1000. Reliable because lockstep needs every message and the evaluation needs
   every sample; depth 1000 so that a subscriber (a recorder, a monitor) that lags by up to one
   second of a 1 kHz loop loses nothing.
-- ``/clock`` and ``/alqg/reference``: reliable, transient_local, keep_last 1000. Transient
-  local so that a reference node or a controller that joins after the first step still
-  receives ``/clock(t_0)`` and ``r_0``: the lockstep start then never depends on which process
-  discovered which first. rclpy's own time source subscribes to ``/clock`` best effort and
-  volatile, which is compatible with this offer.
+- ``/clock`` (published): reliable, volatile, keep_last 1000, like the data topics. Volatile
+  so that a late subscriber (``ros2 topic echo /clock --once``) gets the current time, not a
+  replay of old ticks; reliable with depth 1000 so that a reliable reader (the recorder, the
+  reference's lockstep subscription) misses no tick. rclcpp's and rclpy's time sources
+  subscribe best effort, volatile, which matches it.
+- ``/clock`` (subscribed by the reference): :func:`clock_qos`, rclcpp's ``ClockQoS`` (best
+  effort, volatile, keep_last 1) as ROS time sources use, so that a simulator publishing its
+  clock best effort reaches the reference; plus a reliable, volatile subscription
+  (:func:`data_qos`) that only this package's plant (a reliable publisher) matches, so that no
+  tick of a lockstep run can be lost on the way (details in ``reference_node``).
+- ``/alqg/reference``: reliable, transient_local, keep_last 1000, so that a controller (or a
+  monitor) that joins after the first step still receives ``r_0``: the lockstep start then
+  never depends on which process discovered which first.
 - ``/alqg/cmd_vel``: reliable, volatile, keep_last 10 (a human's command: only the newest
   matters).
 """
@@ -41,9 +49,24 @@ def data_qos(depth: int = DATA_DEPTH) -> QoSProfile:
                       durability=DurabilityPolicy.VOLATILE)
 
 
+def clock_qos() -> QoSProfile:
+    """
+    Return rclcpp's ``ClockQoS``: best effort, volatile, keep_last 1 (what ROS time sources use).
+
+    Returns
+    -------
+    rclpy.qos.QoSProfile
+        The profile; it matches reliable and best-effort publishers of any durability.
+
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                      reliability=ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
 def latched_qos(depth: int = DATA_DEPTH) -> QoSProfile:
     """
-    Return the QoS of ``/clock`` and ``/alqg/reference``: reliable, transient_local.
+    Return the QoS of ``/alqg/reference``: reliable, transient_local.
 
     Parameters
     ----------
@@ -76,7 +99,7 @@ def command_input_qos() -> QoSProfile:
 
 #: Topic names (relative, so a namespace or remap moves them), and their QoS.
 TOPICS = {
-    'clock': ('/clock', latched_qos),
+    'clock': ('/clock', data_qos),
     'joint_states': ('alqg/joint_states', data_qos),
     'ground_truth': ('alqg/ground_truth/joint_states', data_qos),
     'ground_truth_params': ('alqg/ground_truth/params', data_qos),

@@ -8,7 +8,8 @@ topics as they appear by polling the graph on a timer. Subscriptions are ``raw``
 are written as received, never deserialised, only trailing padding beyond the content is
 dropped: docs/bags.md) and request what rosbag2 requests: reliable if
 every publisher offers reliable, transient_local if every publisher offers it (so latched
-``/clock`` and reference samples published before discovery are still recorded), and a
+reference samples published before discovery are still recorded; ``/clock`` is volatile, and
+``alqg run`` starts the plant only once the recorder reads it), and a
 keep_all history by default so the reader queue never drops.
 
 By default (``poll_period`` > 0) the subscriptions are hidden from the executor: nothing in

@@ -2,16 +2,32 @@
 The reference node: wheel-rate set-points on ``alqg/reference`` (JointState velocity).
 
 It follows the plant's ``/clock``: when it sees ``t_k`` it publishes the set-points it has not
-sent yet up to step ``k + lookahead`` (from ``r_k`` on its first tick, or after the clock jumped
-back to a new run). With ``lookahead`` at least the plant's ``clock_period`` (both 10 by
-default), the set-point of every step is already at the controller when the measurement
-arrives and the reference is never on the lockstep critical path; a clock that outruns the
-set-points is counted (``clock_gaps``) and logged, and the late set-points go out at once.
-With ``source = cmd_vel`` a twist therefore takes effect up to ``lookahead`` steps later.
-Set-points are computed from the integer step index recovered from the stamp, with
+sent yet up to step ``k + lookahead``. With ``lookahead`` at least the plant's ``clock_period``
+(both 10 by default), the set-point of every step is already at the controller when the
+measurement arrives and the reference is never on the lockstep critical path; a clock that
+outruns the set-points is counted (``clock_gaps``) and logged, and the late set-points go out
+at once. With ``source = cmd_vel`` a twist therefore takes effect up to ``lookahead`` steps
+later. Set-points are computed from the integer step index recovered from the stamp, with
 :meth:`SquareWave.value`, exactly as offline. The node reads ``/clock`` itself, so
 ``use_sim_time`` keeps ROS's default (false): a time source would add a second ``/clock``
 delivery for a clock nothing here reads (the cmd_vel timeout is wall-clock time).
+
+``/clock`` is subscribed twice (``qos.clock_qos`` and ``qos.data_qos``):
+
+- best effort, volatile, keep_last 1, as ROS time sources subscribe (rclcpp's ``ClockQoS``),
+  so that a simulator that publishes its clock best effort drives the reference;
+- reliable, volatile: only reliable publishers match it (this package's plant), and over it
+  no tick is ever lost, which the lockstep run needs (a lost tick would leave the controller
+  without the next ``lookahead`` set-points until the plant's ``lockstep_timeout``). While it
+  has a publisher, ticks on the best-effort subscription are ignored, and a tick seen twice
+  (on both while they match) is handled once.
+
+Start and joining: as soon as a ``/clock`` publisher is matched, before any tick, it sends
+``r_0 .. r_lookahead`` (the reference topic is transient_local, so a late controller gets
+them too), so a run starts whichever process discovered which first, although ``/clock`` is
+volatile. Its first tick then continues from there, or, if the clock is already further (a
+reference started in a running graph), starts at ``r_k``; a clock that jumps back is a new
+run and starts at ``r_k`` again.
 
 ``source = square_wave``: the paper's 4 Hz square wave (levels and frequency as parameters).
 ``source = cmd_vel``: the newest ``geometry_msgs/TwistStamped`` on ``alqg/cmd_vel`` (as
@@ -31,8 +47,10 @@ from alqg_ros.ros import conversions
 from alqg_ros.ros.node_common import run_node, ThrottledLog
 from alqg_ros.ros.parameters import (declare_node_parameters, REFERENCE_PARAMETERS,
                                      robot_constants, square_wave)
-from alqg_ros.ros.qos import qos, topic
+from alqg_ros.ros.qos import clock_qos, data_qos, qos, topic
 import numpy as np
+from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
 from rclpy.node import Node
 
 
@@ -69,7 +87,12 @@ class ReferenceNode(Node):
                                           qos('reference'))
         self._pub_diag = self.create_publisher(conversions.DiagnosticArray, topic('diagnostics'),
                                                qos('diagnostics'))
-        self.create_subscription(conversions.Clock, topic('clock'), self._on_clock, qos('clock'))
+        self._clock_best_effort = self.create_subscription(
+            conversions.Clock, topic('clock'), self._on_best_effort_clock, clock_qos())
+        self._clock_reliable = self.create_subscription(
+            conversions.Clock, topic('clock'), self._on_clock, data_qos(),
+            event_callbacks=SubscriptionEventCallbacks(
+                incompatible_qos=self._on_best_effort_publisher))
         self.create_subscription(conversions.TwistStamped, topic('cmd_vel'), self._on_cmd_vel,
                                  qos('cmd_vel'))
         self._encode = conversions.SetpointEncoder()
@@ -79,6 +102,8 @@ class ReferenceNode(Node):
         self._twist_rates: Optional[np.ndarray] = None
         self._twist_time = 0.0
         self.counters: Dict[str, int] = {'published': 0, 'rejected_cmd_vel': 0, 'clock_gaps': 0}
+        self._start_timer = self.create_timer(0.005, self._publish_first_setpoints,
+                                              clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _on_parameters(self, changes: Dict[str, Any]) -> Optional[str]:
         """Accept runtime changes of the dynamic parameters (already range-checked)."""
@@ -113,11 +138,37 @@ class ReferenceNode(Node):
         self._pub.publish(self._encode(step_stamp_ns(k, self._dt), r))
         self.counters['published'] += 1
 
+    def _publish_first_setpoints(self) -> None:
+        """Send ``r_0 .. r_lookahead`` once a ``/clock`` publisher is matched (before a tick)."""
+        if self._last_clock is None:
+            if not (self._clock_reliable.get_publisher_count()
+                    or self._clock_best_effort.get_publisher_count()):
+                return
+            for j in range(self._published + 1, self._lookahead + 1):
+                self._publish(j)
+            self._published = max(self._published, self._lookahead)
+        self._start_timer.cancel()
+
+    def _on_best_effort_publisher(self, info: QoSRequestedIncompatibleQoSInfo) -> None:
+        """Note (once, not as rclpy's warning) a best-effort ``/clock`` publisher (a simulator)."""
+        self.get_logger().info('a /clock publisher offers best effort (a simulator): followed '
+                               'through the best-effort subscription', once=True)
+
+    def _on_best_effort_clock(self, msg: conversions.Clock) -> None:
+        """Follow a best-effort clock, unless a reliable one carries every tick already."""
+        if self._clock_reliable.get_publisher_count() == 0:
+            self._on_clock(msg)
+
     def _on_clock(self, msg: conversions.Clock) -> None:
         """On ``t_k`` publish the set-points not yet sent up to ``r_k+lookahead``."""
         k = step_from_stamp_ns(conversions.ns_from_stamp(msg.clock), self._dt)
-        if self._last_clock is None or k < self._last_clock:
-            self._published = k - 1  # first tick of a run (or a new run): r_k too
+        if k == self._last_clock:
+            return  # the same tick on the second subscription
+        if self._last_clock is None:
+            if k > self._published + 1:
+                self._published = k - 1  # the clock runs already: from r_k on
+        elif k < self._last_clock:
+            self._published = k - 1  # the clock jumped back: a new run, from r_k on
         elif k > self._published:
             # the set-points of steps up to k are late: the controller waited for them
             self.counters['clock_gaps'] += 1
