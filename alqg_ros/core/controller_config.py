@@ -6,7 +6,7 @@ One configuration serves both ways of running the controller: the per-step desig
 the decoupled design of :class:`alqg_ros.core.realtime_controller.RealtimeController`.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 from typing import Optional, Tuple
 
@@ -14,7 +14,8 @@ from alqg_ros.core.adapters import AdapterConfig
 from alqg_ros.core.errors import InputTypeError, ParameterError
 from alqg_ros.core.kalman import DISCRETISATIONS, PAPER_F, PAPER_V, PAPER_W
 from alqg_ros.core.lqr import PAPER_Q, PAPER_R
-from alqg_ros.core.model import check_theta, DEFAULT_CONSTANTS, N_INPUTS, N_STATES, RobotConstants
+from alqg_ros.core.model import (check_theta, DEFAULT_CONSTANTS, INERTIA_MODELS, N_INPUTS,
+                                 N_STATES, RobotConstants)
 from alqg_ros.core.validation import as_array, as_matrix, positive_scalar
 import numpy as np
 
@@ -79,6 +80,11 @@ class ControllerConfig:
         ``k`` come from the estimates of step ``k``). ``d > 0`` simulates offline a design that
         runs beside the control law and takes ``d`` periods, as in realtime mode
         (docs/ros_graph.md, "Realtime mode").
+    design_model : str
+        The inertia model the controller designs from (:data:`~alqg_ros.core.model.
+        INERTIA_MODELS`): ``'paper'`` (eqs. 1.4-1.5, default) or ``'rigid_body'`` (the exact
+        Lagrangian with the wheels' translational mass and yaw inertia, docs/physics.md). It
+        replaces the ``inertia_model`` of ``constants``.
 
     """
 
@@ -98,10 +104,17 @@ class ControllerConfig:
     anti_windup: str = 'clamp'
     anti_windup_time: float = 0.005
     design_delay: int = 0
+    design_model: str = 'paper'
 
     def __post_init__(self) -> None:
         """Check every field; matrices must be symmetric, costs definite where required."""
         positive_scalar(self.dt, 'dt')
+        if self.design_model not in INERTIA_MODELS:
+            raise ParameterError(f'design_model must be one of {", ".join(INERTIA_MODELS)}, '
+                                 f'got {self.design_model!r}')
+        if self.constants.inertia_model != self.design_model:
+            object.__setattr__(self, 'constants', replace(
+                self.constants, inertia_model=self.design_model))
         object.__setattr__(self, 'theta0', check_theta(self.theta0, 'theta0'))
         for name, size, definite in (('q', N_STATES, False), ('r', N_INPUTS, True),
                                      ('w', N_STATES, True), ('process_noise', N_STATES, False)):
