@@ -8,15 +8,21 @@ Examples
     alqg sim --scenario all --out out/sim          # the paper's five experiments
     alqg sim --scenario adapted --out out/adapted --no-plots
     alqg sim --scenario config/my_run.yaml --out out/mine
+    alqg sim --from-sweep out/robust --row 123 --out out/row123   # one row of a sweep
 
 """
 
 import argparse
 import sys
-from typing import Dict
+from typing import Dict, List
 
-from alqg_ros.core.errors import AlqgError
+from alqg_ros.cli.adaptation_summary import (add_bound_warning_argument,
+                                             summarise_adaptation)
+from alqg_ros.core.errors import AlqgError, ScenarioError
+from alqg_ros.core.metrics import (ADAPTATION_DEFINITIONS, BOUND_SHARE_WARNING,
+                                   compute_metrics, METRIC_DEFINITIONS)
 from alqg_ros.core.run_record import RunRecord
+from alqg_ros.core.scenario import Scenario
 from alqg_ros.core.simulation import run_offline
 from alqg_ros.experiments.outputs import write_outputs
 from alqg_ros.experiments.scenario_file import resolve_scenarios
@@ -42,9 +48,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "'all' for the paper's five (default: all)")
     parser.add_argument('--out', default='out/sim', metavar='DIR',
                         help='output directory (default: out/sim)')
+    parser.add_argument('--from-sweep', metavar='DIR',
+                        help='run one row of a sweep out dir instead (with --row)')
+    parser.add_argument('--row', type=int, metavar='RUN_ID',
+                        help='the run_id of the row to re-run (with --from-sweep)')
     parser.add_argument('--no-plots', action='store_true', help='skip the PNG figures')
     parser.add_argument('--progress', choices=('auto', 'always', 'never'), default='auto',
                         help='progress bar on long runs: auto (terminal only), always, never')
+    add_bound_warning_argument(parser)
+
+
+def _offline_summary(scenario: Scenario, record: RunRecord, share: float) -> Dict[str, float]:
+    """Summarise an offline run from its scenario's bounds and the record's counters."""
+    bounds = scenario.controller.adapter.bounds
+    return summarise_adaptation(scenario.name, record, bounds.lower, bounds.upper,
+                                record.meta, share, 'alqg sim')
 
 
 def _progress_bar(name: str, steps: int, mode: str):
@@ -60,6 +78,18 @@ def _progress_bar(name: str, steps: int, mode: str):
         bar.update(done - bar.n)
 
     return bar, callback
+
+
+def _selected_scenarios(args: argparse.Namespace) -> List[Scenario]:
+    """Return the scenarios of ``--scenario``, or the one of ``--from-sweep DIR --row N``."""
+    from_sweep = getattr(args, 'from_sweep', None)
+    row = getattr(args, 'row', None)
+    if (from_sweep is None) != (row is None):
+        raise ScenarioError('--from-sweep DIR and --row RUN_ID go together')
+    if from_sweep is None:
+        return resolve_scenarios(args.scenario)
+    from alqg_ros.sweep.table import row_scenario
+    return [row_scenario(from_sweep, row)]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -78,7 +108,7 @@ def run(args: argparse.Namespace) -> int:
 
     """
     try:
-        scenarios = resolve_scenarios(args.scenario)
+        scenarios = _selected_scenarios(args)
     except AlqgError as error:
         print(f'alqg sim: {error}', file=sys.stderr)
         return 2
@@ -87,6 +117,8 @@ def run(args: argparse.Namespace) -> int:
         print(f'alqg sim: scenario names must be unique, got {names}', file=sys.stderr)
         return 2
     records: Dict[str, RunRecord] = {}
+    metrics: Dict[str, Dict[str, float]] = {}
+    share = getattr(args, 'bound_warning', BOUND_SHARE_WARNING)
     for scenario in scenarios:
         bar, callback = _progress_bar(scenario.name, scenario.n_steps,
                                       getattr(args, 'progress', 'auto'))
@@ -98,12 +130,13 @@ def run(args: argparse.Namespace) -> int:
         finally:
             if bar is not None:
                 bar.close()
-        meta = records[scenario.name].meta
-        print(f'{scenario.name}: {meta["n_steps"]} steps, riccati fallbacks '
-              f'{meta["riccati_fallbacks"]}, failures {meta["riccati_failures"]}',
-              file=sys.stderr)
-    summary = write_outputs(records, args.out, plots=not args.no_plots,
+        record = records[scenario.name]
+        metrics[scenario.name] = {**compute_metrics(record),
+                                  **_offline_summary(scenario, record, share)}
+    summary = write_outputs(records, args.out, plots=not args.no_plots, metrics=metrics,
                             title='Offline metrics (alqg sim)')
-    print(metrics_table(summary.metrics, with_definitions=False), end='')
+    print(metrics_table(summary.metrics, definitions={**METRIC_DEFINITIONS,
+                                                      **ADAPTATION_DEFINITIONS},
+                        with_definitions=False), end='')
     print(f'wrote {summary.out_dir}/', file=sys.stderr)
     return 0

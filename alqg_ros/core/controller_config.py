@@ -6,15 +6,17 @@ One configuration serves both ways of running the controller: the per-step desig
 the decoupled design of :class:`alqg_ros.core.realtime_controller.RealtimeController`.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
 from typing import Optional, Tuple
 
 from alqg_ros.core.adapters import AdapterConfig
 from alqg_ros.core.errors import InputTypeError, ParameterError
-from alqg_ros.core.kalman import DISCRETISATIONS, PAPER_F, PAPER_V, PAPER_W
+from alqg_ros.core.kalman import (DISCRETISATIONS, OBSERVER_MEASUREMENTS, PAPER_F, PAPER_V,
+                                  PAPER_W)
 from alqg_ros.core.lqr import PAPER_Q, PAPER_R
-from alqg_ros.core.model import check_theta, DEFAULT_CONSTANTS, N_INPUTS, N_STATES, RobotConstants
+from alqg_ros.core.model import (check_theta, DEFAULT_CONSTANTS, INERTIA_MODELS, N_INPUTS,
+                                 N_STATES, RobotConstants)
 from alqg_ros.core.validation import as_array, as_matrix, positive_scalar
 import numpy as np
 
@@ -61,6 +63,11 @@ class ControllerConfig:
         ``'zoh'`` (exact, default) or ``'euler'``; see :mod:`alqg_ros.core.kalman`.
     initial_estimate : str
         ``'measurement'`` (``x_hat_0 = y_0``, default) or ``'zero'``.
+    observer_measurement : str
+        How eq. 1.19 sees the measurement inside a period (the issue's
+        ``observer.measurement``): ``'held'`` (``y_k`` held, default) or ``'continuous'``
+        (``y(t) = x(t)``, the measured state continued by the model; see
+        :mod:`alqg_ros.core.kalman`).
     integral_action : bool
         Augment the LQR with the integral of the wheel-rate error (default False: the paper).
     integral_weight : tuple of float, shape (2,)
@@ -79,6 +86,11 @@ class ControllerConfig:
         ``k`` come from the estimates of step ``k``). ``d > 0`` simulates offline a design that
         runs beside the control law and takes ``d`` periods, as in realtime mode
         (docs/ros_graph.md, "Realtime mode").
+    design_model : str
+        The inertia model the controller designs from (:data:`~alqg_ros.core.model.
+        INERTIA_MODELS`): ``'paper'`` (eqs. 1.4-1.5, default) or ``'rigid_body'`` (the exact
+        Lagrangian with the wheels' translational mass and yaw inertia, docs/physics.md). It
+        replaces the ``inertia_model`` of ``constants``.
 
     """
 
@@ -92,16 +104,24 @@ class ControllerConfig:
     adapter: AdapterConfig = field(default_factory=AdapterConfig)
     observer_discretisation: str = 'zoh'
     initial_estimate: str = 'measurement'
+    observer_measurement: str = 'held'
     integral_action: bool = False
     integral_weight: Tuple[float, float] = (DEFAULT_INTEGRAL_WEIGHT, DEFAULT_INTEGRAL_WEIGHT)
     voltage_limit: Optional[float] = None
     anti_windup: str = 'clamp'
     anti_windup_time: float = 0.005
     design_delay: int = 0
+    design_model: str = 'paper'
 
     def __post_init__(self) -> None:
         """Check every field; matrices must be symmetric, costs definite where required."""
         positive_scalar(self.dt, 'dt')
+        if self.design_model not in INERTIA_MODELS:
+            raise ParameterError(f'design_model must be one of {", ".join(INERTIA_MODELS)}, '
+                                 f'got {self.design_model!r}')
+        if self.constants.inertia_model != self.design_model:
+            object.__setattr__(self, 'constants', replace(
+                self.constants, inertia_model=self.design_model))
         object.__setattr__(self, 'theta0', check_theta(self.theta0, 'theta0'))
         for name, size, definite in (('q', N_STATES, False), ('r', N_INPUTS, True),
                                      ('w', N_STATES, True), ('process_noise', N_STATES, False)):
@@ -117,6 +137,9 @@ class ControllerConfig:
         if self.observer_discretisation not in DISCRETISATIONS:
             raise ParameterError(f'observer_discretisation must be one of {DISCRETISATIONS}, '
                                  f'got {self.observer_discretisation!r}')
+        if self.observer_measurement not in OBSERVER_MEASUREMENTS:
+            raise ParameterError(f'observer_measurement must be one of '
+                                 f'{OBSERVER_MEASUREMENTS}, got {self.observer_measurement!r}')
         if self.initial_estimate not in INITIAL_ESTIMATES:
             raise ParameterError(f'initial_estimate must be one of {INITIAL_ESTIMATES}, '
                                  f'got {self.initial_estimate!r}')
