@@ -82,7 +82,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='lockstep (sim time, deterministic; default) or realtime '
                              '(wall clock at the control rate)')
     parser.add_argument('--duration', type=float, default=None, metavar='S',
-                        help="run length in s (default: the scenario's)")
+                        help="run length in s, at most 3600 (default: the scenario's)")
     parser.add_argument('--params-file', default=None, metavar='FILE',
                         help='ROS params file passed after the generated one (overrides it)')
     parser.add_argument('--in-process', action='store_true',
@@ -678,6 +678,10 @@ def run(args: argparse.Namespace) -> int:
     try:
         scenarios = resolve_scenarios(args.scenario)
         if args.duration is not None:
+            from alqg_ros.core.scenario import MAX_DURATION
+            if not 0.0 < args.duration <= MAX_DURATION:
+                raise ParameterError(f'--duration must be in (0, {MAX_DURATION:g}] s (the '
+                                     f'cap of scenario files too), got {args.duration:g}')
             scenarios = [dataclasses.replace(s, duration=float(args.duration))
                          for s in scenarios]
         if args.params_file:

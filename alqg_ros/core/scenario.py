@@ -22,6 +22,9 @@ import numpy as np
 
 #: Version of the scenario file schema (the ``version`` key of config/*.yaml).
 SCHEMA_VERSION = 1
+#: Longest run in s a scenario may ask for, in a file or with ``alqg run --duration``: every
+#: run keeps ``duration / dt`` samples of each series (3.6 million steps at 1 ms).
+MAX_DURATION = 3600.0
 #: Keys of each truth variation kind besides ``kind`` (``truth.variation`` in a file).
 VARIATION_KEYS = {
     'constant': (),

@@ -30,7 +30,9 @@ covariance matrices may be written as their diagonal. Every error is a
 ``truth.variation.frequency``) and what was allowed.
 
 YAML has no expressions: ``20*pi`` is written as ``62.83185307179586`` with a comment. PyYAML
-reads ``1e-4`` (no dot) as text; write ``1.0e-4``.
+reads ``1e-4`` and ``1.0e9`` as text (it wants a dot and a signed exponent); write ``1.0e-4``
+and ``1.0e+9`` (the error says which). Files that are not UTF-8 or hold YAML aliases are
+refused before anything is built (:mod:`alqg_ros.yaml_input`).
 """
 
 import dataclasses
@@ -49,9 +51,10 @@ from alqg_ros.core.plant_effects import EffectsConfig
 from alqg_ros.core.plant_kinds import plant_kind, plant_kind_names
 from alqg_ros.core.reference import SquareWave
 from alqg_ros.core.scenario import (CONTROLLER_FROM_ELSEWHERE as _CONTROLLER_FROM_ELSEWHERE,
-                                    Scenario, scenario_config, SCHEMA_VERSION,
+                                    MAX_DURATION, Scenario, scenario_config, SCHEMA_VERSION,
                                     VARIATION_KEYS as _VARIATION_KEYS)
 import alqg_ros.plants  # noqa: F401 (registers the plant kinds outside core)
+from alqg_ros.yaml_input import load_yaml, yaml_float_spelling
 import numpy as np
 import yaml
 
@@ -178,7 +181,10 @@ def _describe(value: Any) -> str:
         hint = ''
         try:
             float(value)
-            hint = ' (text, not a number: YAML reads 1e-4 as text, write 1.0e-4)'
+            spelling = yaml_float_spelling(value)
+            if spelling is not None:
+                hint = (f' (text, not a number: PyYAML reads {value} as text; write '
+                        f'{spelling})')
         except ValueError:
             pass
         return f'{value!r}{hint}'
@@ -302,7 +308,7 @@ def _build(source: str, data: Any, stem: str) -> Scenario:
         raise top.error('name', 'a non-empty string', name)
     description = top.string('description', default='')
     dt = top.number('dt', default=0.001, low=1e-6, high=0.1)
-    duration = top.number('duration', default=1.0, low=dt, high=3600.0)
+    duration = top.number('duration', default=1.0, low=dt, high=MAX_DURATION)
     nyquist = 1.0 / (2.0 * dt)
 
     ref = top.section('reference')
@@ -499,7 +505,7 @@ def load_scenario(path_or_name: PathLike) -> Scenario:
 
 def read_yaml(path: PathLike) -> Any:
     """
-    Read a YAML file safely, refusing duplicate keys (PyYAML silently keeps the last).
+    Read a YAML file safely: UTF-8, no aliases, no duplicate keys (PyYAML keeps the last).
 
     Parameters
     ----------
@@ -514,16 +520,12 @@ def read_yaml(path: PathLike) -> Any:
     Raises
     ------
     ScenarioError
-        If the file cannot be read or is not valid YAML; the message names the file.
+        If the file cannot be read, is not UTF-8, holds an alias (refused before anything is
+        built: a 533-byte alias bomb would expand to gigabytes) or is not valid YAML; the
+        message names the file (:mod:`alqg_ros.yaml_input`).
 
     """
-    try:
-        with open(path, 'r', encoding='utf-8') as stream:
-            return yaml.load(stream, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader)
-    except yaml.YAMLError as error:
-        raise ScenarioError(f'{path}: not valid YAML: {error}') from error
-    except OSError as error:
-        raise ScenarioError(f'{path}: cannot be read: {error}') from error
+    return load_yaml(path, 'scenario file', _UniqueKeyLoader)
 
 
 def config_dirs() -> List[Path]:
@@ -562,9 +564,8 @@ def config_dirs() -> List[Path]:
 
 def _is_scenario_file(path: Path) -> bool:
     try:
-        with open(path, 'r', encoding='utf-8') as stream:
-            data = yaml.safe_load(stream)
-    except (OSError, yaml.YAMLError):
+        data = load_yaml(path, 'scenario file')
+    except ScenarioError:
         return False
     return isinstance(data, Mapping) and 'truth' in data and 'version' in data
 
