@@ -30,7 +30,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from typing import Dict, Iterator, List, Mapping, Optional, Sequence
+from typing import Callable, Dict, Iterator, List, Mapping, Optional, Sequence
 
 from alqg_ros.ros.domain import release_domain_id, reserve_domain_id
 import pytest
@@ -320,7 +320,8 @@ class Ros2Cli:
         return [self.executable] + ros2_arguments(args, no_daemon)
 
     def run(self, args: Sequence[str], timeout: float = 30.0, check: bool = True,
-            no_daemon: bool = True) -> subprocess.CompletedProcess:
+            no_daemon: bool = True, spin: Optional[Callable[[], None]] = None
+            ) -> subprocess.CompletedProcess:
         """
         Run ``ros2 ARGS`` to its end.
 
@@ -335,6 +336,10 @@ class Ros2Cli:
             Fail (AssertionError with the output) on a non-zero exit code.
         no_daemon : bool
             Add ``--no-daemon`` where the command offers it.
+        spin : callable, optional
+            Called over and over while the command runs, for a command that talks to nodes
+            of this test process (``ros2 param get/dump`` query their services): for example
+            ``lambda: graph.executor.spin_once(timeout_sec=0.02)``.
 
         Returns
         -------
@@ -348,23 +353,29 @@ class Ros2Cli:
 
         """
         command = self.command(args, no_daemon)
-        process = subprocess.Popen(command, env=self.env, stdin=subprocess.DEVNULL,
-                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                   start_new_session=True)
-        try:
-            stdout, stderr = process.communicate(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            _stop_group(process, grace=2.0)
-            stdout, stderr = process.communicate()
-            raise AssertionError(
-                f'{" ".join(command)} did not finish within {timeout} s; stdout:\n'
-                f'{stdout.decode(errors="replace")}\nstderr:\n{stderr.decode(errors="replace")}')
-        finally:
-            if process.poll() is None:
-                _stop_group(process, grace=2.0)
-        result = subprocess.CompletedProcess(command, process.returncode,
-                                             stdout.decode('utf-8', errors='replace'),
-                                             stderr.decode('utf-8', errors='replace'))
+        with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
+            process = subprocess.Popen(command, env=self.env, stdin=subprocess.DEVNULL,
+                                       stdout=out, stderr=err, start_new_session=True)
+            deadline = time.monotonic() + timeout
+            try:
+                while process.poll() is None and time.monotonic() < deadline:
+                    if spin is not None:
+                        spin()
+                    else:
+                        with contextlib.suppress(subprocess.TimeoutExpired):
+                            process.wait(timeout=0.05)
+            finally:
+                timed_out = process.poll() is None
+                if timed_out:
+                    _stop_group(process, grace=2.0)
+            out.seek(0)
+            err.seek(0)
+            stdout = out.read().decode('utf-8', errors='replace')
+            stderr = err.read().decode('utf-8', errors='replace')
+        if timed_out:
+            raise AssertionError(f'{" ".join(command)} did not finish within {timeout} s; '
+                                 f'stdout:\n{stdout}\nstderr:\n{stderr}')
+        result = subprocess.CompletedProcess(command, process.returncode, stdout, stderr)
         if check and result.returncode != 0:
             raise AssertionError(f'{" ".join(command)} exited with {result.returncode}; '
                                  f'stdout:\n{result.stdout}\nstderr:\n{result.stderr}')

@@ -91,9 +91,8 @@ def test_params_file_round_trip(tmp_path):
      ['adapter.gama', 'unknown parameter']),
     ({'/controller': {'ros__parameters': {'adapter': {'gamma': [-0.1, 0.1, 0.1]}}}},
      ['adapter.gamma', '[0.0, 1000000.0]']),
-    ({'/nobody': {'ros__parameters': {'dt': 0.001}}}, ['/nobody', 'matches none']),
-    ({'/**': {'ros__parameters': {'frequencyy': 4.0}}}, ['frequencyy']),
-    ({'/**': {'parameters': {'dt': 0.001}}}, ['ros__parameters']),
+    ({'/**': {'parameters': {'dt': 0.001}}}, ['not a ROS params file']),
+    ({'/*': {'ros__parameters': {'dt': 0.0}}}, ['/plant', 'dt', '(0.0, 1.0]']),
     ({'/reference': {'ros__parameters': {'frequency': 0.0}}}, ['frequency', '(0.0']),
 ])
 def test_bad_params_files_are_refused_with_file_key_and_range(tmp_path, document, fragments):

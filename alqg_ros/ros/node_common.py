@@ -242,7 +242,10 @@ def run_node(factory: Callable[..., Any], argv: Optional[Sequence[str]] = None,
     argv : sequence of str, optional
         Command line (default ``sys.argv``); ROS arguments are passed to rclpy.
     node_name : str
-        Node name used in error messages and to check ``--params-file`` arguments.
+        Node name used in error messages. ``--params-file`` arguments are read by rclpy
+        itself (for the node's fully qualified name, remaps and namespaces included); they
+        are only checked first for bad bytes and YAML aliases, and a refused value names the
+        files that set it.
     done : callable, optional
         Predicate on the node; the process exits 0 once it is true.
 
@@ -256,12 +259,14 @@ def run_node(factory: Callable[..., Any], argv: Optional[Sequence[str]] = None,
     from rclpy.context import Context
     from rclpy.executors import ExternalShutdownException
 
-    from alqg_ros.ros.parameters import check_params_file, params_files_from_args
+    from alqg_ros.ros.params_files import (check_params_file_text, files_setting,
+                                           params_files_from_args)
 
     args: List[str] = list(sys.argv if argv is None else argv)
+    params_files = params_files_from_args(args)
     try:
-        for path in params_files_from_args(args):
-            check_params_file(path, [node_name])
+        for path in params_files:  # rclpy reads them; refuse aliases and bad bytes first
+            check_params_file_text(path)
     except AlqgError as error:
         print(f'{node_name}: refused: {error}', file=sys.stderr)
         return 2
@@ -281,7 +286,9 @@ def run_node(factory: Callable[..., Any], argv: Optional[Sequence[str]] = None,
         try:
             node = factory(context=context)
         except AlqgError as error:
-            print(f'{node_name}: refused: {error}', file=sys.stderr)
+            sources = files_setting(params_files, getattr(error, 'parameter', '') or '')
+            where = f' (set in {", ".join(sources)})' if sources else ''
+            print(f'{node_name}: refused: {error}{where}', file=sys.stderr)
             return 2
         executor = make_executor(context)
         executor.add_node(node)
