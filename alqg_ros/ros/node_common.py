@@ -242,7 +242,10 @@ def run_node(factory: Callable[..., Any], argv: Optional[Sequence[str]] = None,
     argv : sequence of str, optional
         Command line (default ``sys.argv``); ROS arguments are passed to rclpy.
     node_name : str
-        Node name used in error messages and to check ``--params-file`` arguments.
+        Node name used in error messages. ``--params-file`` arguments are read by rclpy
+        itself (for the node's fully qualified name, remaps and namespaces included); they
+        are only checked first for bad bytes and YAML aliases, and a refused value names the
+        files that set it.
     done : callable, optional
         Predicate on the node; the process exits 0 once it is true.
 
@@ -270,7 +273,8 @@ def run_nodes(factories: Sequence[Callable[..., Any]], argv: Optional[Sequence[s
         Command line (default ``sys.argv``); ROS arguments are passed to rclpy (a params file
         applies to every node whose name it names, and ``/**`` to all).
     node_names : sequence of str
-        Names used in error messages and to check ``--params-file`` arguments.
+        Names used in error messages (``--params-file`` arguments are read by rclpy itself,
+        checked first for bad bytes and YAML aliases, as in :func:`run_node`).
     done : callable, optional
         Predicate on the list of nodes; the process exits 0 once it is true.
 
@@ -284,13 +288,15 @@ def run_nodes(factories: Sequence[Callable[..., Any]], argv: Optional[Sequence[s
     from rclpy.context import Context
     from rclpy.executors import ExternalShutdownException
 
-    from alqg_ros.ros.parameters import check_params_file, params_files_from_args
+    from alqg_ros.ros.params_files import (check_params_file_text, files_setting,
+                                           params_files_from_args)
 
     label = '+'.join(node_names)
     args: List[str] = list(sys.argv if argv is None else argv)
+    params_files = params_files_from_args(args)
     try:
-        for path in params_files_from_args(args):
-            check_params_file(path, list(node_names))
+        for path in params_files:  # rclpy reads them; refuse aliases and bad bytes first
+            check_params_file_text(path)
     except AlqgError as error:
         print(f'{label}: refused: {error}', file=sys.stderr)
         return 2
@@ -311,7 +317,9 @@ def run_nodes(factories: Sequence[Callable[..., Any]], argv: Optional[Sequence[s
             for factory in factories:
                 nodes.append(factory(context=context))
         except AlqgError as error:
-            print(f'{label}: refused: {error}', file=sys.stderr)
+            sources = files_setting(params_files, getattr(error, 'parameter', '') or '')
+            where = f' (set in {", ".join(sources)})' if sources else ''
+            print(f'{label}: refused: {error}{where}', file=sys.stderr)
             return 2
         executor = make_executor(context)
         for node in nodes:
