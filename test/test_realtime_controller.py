@@ -154,3 +154,16 @@ def test_bound_gil_wait_only_lowers_the_switch_interval():
             bound_gil_wait(0.0)
     finally:
         sys.setswitchinterval(before)
+
+
+def test_a_step_without_notify_leaves_the_worker_asleep_until_notified(realtime):
+    scenario = dataclasses.replace(load_scenario('adapted'), duration=0.01)
+    controller = realtime(scenario.controller)
+    _closed_loop(controller, scenario, 3, after_step=lambda: controller.wait_idle(DEADLINE))
+    before = controller.design
+    controller.step(np.array([2.5, 1.0, 0.3, -0.2]), np.array([2.0, 2.0]), notify=False)
+    assert not controller.wait_idle(0.2)  # the sample waits: the command goes out first
+    assert controller.design is before and controller.pending_samples == 1
+    controller.notify_worker()
+    assert controller.wait_idle(DEADLINE)
+    assert controller.design is not before and controller.pending_samples == 0

@@ -202,8 +202,8 @@ class RealtimeController(ControllerPaths):
                                             daemon=True)
             self._thread.start()
 
-    def step(self, y: np.ndarray, r: np.ndarray,
-             theta_true: Optional[np.ndarray] = None) -> ControllerStep:
+    def step(self, y: np.ndarray, r: np.ndarray, theta_true: Optional[np.ndarray] = None,
+             notify: bool = True) -> ControllerStep:
         """
         Run the fast path of one step with the newest design; queue the sample for the worker.
 
@@ -215,6 +215,10 @@ class RealtimeController(ControllerPaths):
             Wheel-rate set-points at ``t_k`` in rad/s.
         theta_true : numpy.ndarray, shape (3,), optional
             True parameters; only the oracle adapter uses them.
+        notify : bool
+            Wake the worker now (default). False queues the sample only: the caller sends
+            the command first and then calls :meth:`notify_worker`, so that the worker does
+            not take the GIL between the command and its publication.
 
         Returns
         -------
@@ -248,8 +252,14 @@ class RealtimeController(ControllerPaths):
         with self._wake:
             self._samples.append(sample)
             self._idle.clear()
-            self._wake.notify()
+            if notify:
+                self._wake.notify()
         return result
+
+    def notify_worker(self) -> None:
+        """Wake the worker for the samples queued by ``step(..., notify=False)``."""
+        with self._wake:
+            self._wake.notify()
 
     def wait_idle(self, timeout: Optional[float] = None) -> bool:
         """

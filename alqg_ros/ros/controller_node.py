@@ -277,7 +277,10 @@ class ControllerNode(Node):
                         f'{step_from_stamp_ns(stamp, self._dt)} (joined a running plant)')
             if self._realtime and controller.busy:
                 self.counters['late_designs'] += 1  # the worker is behind: an older design acts
-            step = controller.step(y, r, theta_true=theta_true)
+            if self._realtime:  # the worker wakes after the command is out (below)
+                step = controller.step(y, r, theta_true=theta_true, notify=False)
+            else:
+                step = controller.step(y, r, theta_true=theta_true)
         except AlqgError as error:
             # The inputs were checked already; whatever the core still refuses (for example a
             # model without a stabilising Riccati solution at reset) costs this step, not the node.
@@ -292,6 +295,8 @@ class ControllerNode(Node):
         self.counters['bound_hits'] += int(on_bound)
         # the command first: the plant waits for it; the rest goes out while the plant steps
         self._pub_command.publish(conversions.encode_array(step.u))
+        if self._realtime:
+            controller.notify_worker()
         publish_if_subscribed(self._pub_estimate, lambda: self._encode_estimate(stamp, step.x_hat))
         publish_if_subscribed(self._pub_theta, lambda: conversions.encode_array(step.theta))
         level, problems = self._diagnostics(step, on_bound)
