@@ -167,3 +167,21 @@ def test_a_step_without_notify_leaves_the_worker_asleep_until_notified(realtime)
     controller.notify_worker()
     assert controller.wait_idle(DEADLINE)
     assert controller.design is not before and controller.pending_samples == 0
+
+
+def test_the_worker_counts_an_error_and_goes_on(realtime):
+    calls = []
+
+    def failing_once(design):
+        calls.append(design.source_step)
+        if len(calls) == 1:
+            raise RuntimeError('design hook failed (test)')
+
+    scenario = dataclasses.replace(load_scenario('adapted'), duration=0.02)
+    controller = realtime(scenario.controller, design_hook=failing_once)
+    _closed_loop(controller, scenario, scenario.n_steps,
+                 after_step=lambda: controller.wait_idle(DEADLINE))
+    assert controller.design_errors == 1
+    assert 'design hook failed' in controller.last_design_error
+    assert len(calls) == scenario.n_steps - 1  # the worker designed for every later step too
+    assert controller.design.source_step == scenario.n_steps - 1

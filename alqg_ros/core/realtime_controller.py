@@ -29,7 +29,9 @@ avoid the GIL entirely but costs a copy and a wake-up of another process per sam
 machine whose two cores already run plant, controller and reference.
 
 Reset and :meth:`set_adapter` take the worker's lock (they may wait for one design); they are
-rare (a new run, a parameter change), never per step.
+rare (a new run, a parameter change), never per step. A Riccati failure keeps the last design
+(``design_failures``, reported once as ``riccati_failed``); any other error of the worker is
+counted (``design_errors``, ``last_design_error``) and the worker goes on with the next samples.
 """
 
 from collections import deque
@@ -130,6 +132,8 @@ class RealtimeController(ControllerPaths):
         self.designs = 0
         self.design_fallbacks = 0
         self.design_failures = 0
+        self.design_errors = 0
+        self.last_design_error: Optional[str] = None
         self._reported = (0, 0)
 
     # ---------------------------------------------------------------------------------------
@@ -300,7 +304,11 @@ class RealtimeController(ControllerPaths):
                 batch = list(self._samples)
                 self._samples.clear()
                 generation = self._generation
-            self._adapt_and_design(batch, generation)
+            try:
+                self._adapt_and_design(batch, generation)
+            except Exception as error:  # the worker must outlive anything a sample brings
+                self.design_errors += 1
+                self.last_design_error = f'{type(error).__name__}: {error}'
 
     def _adapt_and_design(self, batch: list, generation: int) -> None:
         """Adapt on ``batch`` in order, design for the new estimates and hand the design over."""

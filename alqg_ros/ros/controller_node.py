@@ -135,7 +135,7 @@ class ControllerNode(Node):
             'steps': 0, 'rejected_measurements': 0, 'rejected_references': 0,
             'stale_measurements': 0, 'riccati_fallbacks': 0, 'riccati_failures': 0,
             'bound_hits': 0, 'restarts': 0, 'skipped_measurements': 0, 'step_errors': 0,
-            'late_designs': 0}
+            'late_designs': 0, 'design_errors': 0}
         self.last_step: Optional[ControllerStep] = None
         self._last_level: Optional[int] = None
 
@@ -275,8 +275,12 @@ class ControllerNode(Node):
                     self.get_logger().info(
                         f'initialised from the measurement at step '
                         f'{step_from_stamp_ns(stamp, self._dt)} (joined a running plant)')
-            if self._realtime and controller.busy:
-                self.counters['late_designs'] += 1  # the worker is behind: an older design acts
+            if self._realtime:
+                if controller.busy:
+                    self.counters['late_designs'] += 1  # the worker is behind: an older design
+                if controller.design_errors > self.counters['design_errors']:
+                    self.counters['design_errors'] = controller.design_errors
+                    self._log.warn('design', f'design failed: {controller.last_design_error}')
             if self._realtime:  # the worker wakes after the command is out (below)
                 step = controller.step(y, r, theta_true=theta_true, notify=False)
             else:
