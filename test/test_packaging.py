@@ -10,7 +10,7 @@ import pytest
 
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-EXECUTABLES = ('plant', 'controller', 'reference', 'recorder', 'alqg')
+EXECUTABLES = ('plant', 'controller', 'reference', 'recorder', 'graph', 'alqg')
 IGNORED = ('.venv', '.git', 'build', 'install', 'log', 'out', '__pycache__', '*.egg-info',
            '.pytest_cache', '.hypothesis', 'bags')
 
@@ -50,7 +50,9 @@ def test_ament_index_resolves_the_installed_package(colcon_install):
     assert pathlib.Path(prefix) == colcon_install
     share = pathlib.Path(share)
     assert (share / 'package.xml').is_file()
-    installed = sorted(p.name for p in (share / 'config').iterdir())
+    installed = sorted(p.name for p in (share / 'config').iterdir() if p.is_file())
     expected = sorted(p.name for p in (ROOT / 'config').iterdir()
                       if p.suffix in ('.yaml', '.json'))
     assert installed == expected
+    sweeps = sorted(p.name for p in (share / 'config' / 'sweeps').iterdir())
+    assert sweeps == sorted(p.name for p in (ROOT / 'config' / 'sweeps').glob('*.yaml'))

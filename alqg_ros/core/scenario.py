@@ -22,6 +22,9 @@ import numpy as np
 
 #: Version of the scenario file schema (the ``version`` key of config/*.yaml).
 SCHEMA_VERSION = 1
+#: Longest run in s a scenario may ask for, in a file or with ``alqg run --duration``: every
+#: run keeps ``duration / dt`` samples of each series (3.6 million steps at 1 ms).
+MAX_DURATION = 3600.0
 #: Keys of each truth variation kind besides ``kind`` (``truth.variation`` in a file).
 VARIATION_KEYS = {
     'constant': (),
@@ -144,6 +147,8 @@ def scenario_config(scenario: Scenario) -> Dict[str, Any]:
     variation: Dict[str, Any] = {'kind': truth.variation}
     for key in VARIATION_KEYS[truth.variation]:
         variation[key] = _plain(getattr(truth, key))
+    constants = _plain(plant.constants)
+    constants.pop('inertia_model')  # the truth's constants; controller.design_model is the model
     controller = {item.name: _plain(getattr(scenario.controller, item.name))
                   for item in dataclasses.fields(ControllerConfig)
                   if item.name not in CONTROLLER_FROM_ELSEWHERE}
@@ -155,7 +160,8 @@ def scenario_config(scenario: Scenario) -> Dict[str, Any]:
         'dt': scenario.dt,
         'reference': {'kind': 'square_wave', **_plain(scenario.reference)},
         'truth': {'theta': list(truth.nominal), 'x0': list(plant.x0), 'variation': variation},
-        'constants': _plain(plant.constants),
+        'constants': constants,
+        'plant': {'kind': plant.kind, **plant.options_dict, 'effects': _plain(plant.effects)},
         'noise': {'sensor_std': list(plant.sensor_noise_std),
                   'process_std': list(plant.process_noise_std), 'seed': plant.seed},
         'integrator': _plain(plant.integrator),

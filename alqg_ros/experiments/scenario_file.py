@@ -16,6 +16,8 @@ The schema (docs/scenarios.md has the full table) has one section per part of an
     constants: {m_b, m_w, d, r, k_g, bandwidth_sign}
     noise: {sensor_std, process_std, seed}
     integrator: {method, rtol, atol, max_substeps}
+    plant: {kind: model | mujoco, <the kind's options>, effects: {encoder_counts, delay_steps,
+            torque_limit}}     # optional; docs/physics.md
     controller: {theta0 (required), q, r, w, process_noise, ...}   # ControllerConfig fields
     adapter: {kind (required), gamma, bounds: {lower, upper}, friction_error, options}
 
@@ -28,7 +30,9 @@ covariance matrices may be written as their diagonal. Every error is a
 ``truth.variation.frequency``) and what was allowed.
 
 YAML has no expressions: ``20*pi`` is written as ``62.83185307179586`` with a comment. PyYAML
-reads ``1e-4`` (no dot) as text; write ``1.0e-4``.
+reads ``1e-4`` and ``1.0e9`` as text (it wants a dot and a signed exponent); write ``1.0e-4``
+and ``1.0e+9`` (the error says which). Files that are not UTF-8 or hold YAML aliases are
+refused before anything is built (:mod:`alqg_ros.yaml_input`).
 """
 
 import dataclasses
@@ -43,10 +47,14 @@ from alqg_ros.core.errors import AlqgError, ScenarioError
 from alqg_ros.core.model import RobotConstants
 from alqg_ros.core.plant import (INTEGRATOR_METHODS, IntegratorOptions, PlantConfig,
                                  TruthSchedule, VARIATIONS)
+from alqg_ros.core.plant_effects import EffectsConfig
+from alqg_ros.core.plant_kinds import plant_kind, plant_kind_names
 from alqg_ros.core.reference import SquareWave
 from alqg_ros.core.scenario import (CONTROLLER_FROM_ELSEWHERE as _CONTROLLER_FROM_ELSEWHERE,
-                                    Scenario, scenario_config, SCHEMA_VERSION,
+                                    MAX_DURATION, Scenario, scenario_config, SCHEMA_VERSION,
                                     VARIATION_KEYS as _VARIATION_KEYS)
+import alqg_ros.plants  # noqa: F401 (registers the plant kinds outside core)
+from alqg_ros.yaml_input import load_yaml, yaml_float_spelling
 import numpy as np
 import yaml
 
@@ -57,7 +65,9 @@ PAPER_SCENARIOS = ('known', 'uncertain', 'adapted', 'time_varying', 'time_varyin
 REFERENCE_KINDS = ('square_wave',)
 
 _TOP_KEYS = ('version', 'name', 'description', 'duration', 'dt', 'reference', 'truth',
-             'constants', 'noise', 'integrator', 'controller', 'adapter')
+             'constants', 'noise', 'integrator', 'plant', 'controller', 'adapter')
+#: Keys of ``plant.effects`` (:class:`~alqg_ros.core.plant_effects.EffectsConfig`).
+_EFFECT_KEYS = ('encoder_counts', 'delay_steps', 'torque_limit')
 
 PathLike = Union[str, os.PathLike]
 
@@ -171,7 +181,10 @@ def _describe(value: Any) -> str:
         hint = ''
         try:
             float(value)
-            hint = ' (text, not a number: YAML reads 1e-4 as text, write 1.0e-4)'
+            spelling = yaml_float_spelling(value)
+            if spelling is not None:
+                hint = (f' (text, not a number: PyYAML reads {value} as text; write '
+                        f'{spelling})')
         except ValueError:
             pass
         return f'{value!r}{hint}'
@@ -295,7 +308,7 @@ def _build(source: str, data: Any, stem: str) -> Scenario:
         raise top.error('name', 'a non-empty string', name)
     description = top.string('description', default='')
     dt = top.number('dt', default=0.001, low=1e-6, high=0.1)
-    duration = top.number('duration', default=1.0, low=dt, high=3600.0)
+    duration = top.number('duration', default=1.0, low=dt, high=MAX_DURATION)
     nyquist = 1.0 / (2.0 * dt)
 
     ref = top.section('reference')
@@ -336,6 +349,8 @@ def _build(source: str, data: Any, stem: str) -> Scenario:
     const = top.section('constants')
     fields = {}
     for key, default in _defaults(RobotConstants).items():
+        if key == 'inertia_model':
+            continue  # the truth is the plant kind's; the controller's is controller.design_model
         if key == 'bandwidth_sign':
             value = const.number(key, default=default)
             if value not in (-1.0, 1.0):
@@ -365,6 +380,8 @@ def _build(source: str, data: Any, stem: str) -> Scenario:
         max_substeps=integ.integer('max_substeps', default=10000, low=1))
     integ.finish(('method', 'rtol', 'atol', 'max_substeps'))
 
+    plant_kind, options, effects = _read_plant_section(top.section('plant'))
+
     adapter_reader = top.section('adapter', required=True)
     adapter = _read_dataclass(adapter_reader, AdapterConfig, AdapterConfig(), (),
                               required=('kind',))
@@ -384,13 +401,40 @@ def _build(source: str, data: Any, stem: str) -> Scenario:
 
     plant = PlantConfig(constants=constants, truth=truth, x0=x0, dt=dt,
                         sensor_noise_std=sensor_std, process_noise_std=process_std, seed=seed,
-                        integrator=integrator)
+                        integrator=integrator, kind=plant_kind, options=options, effects=effects)
     try:
         return Scenario(name=name, description=description, duration=duration, dt=dt,
                         reference=reference, plant=plant, controller=controller,
                         source=source)
     except (AlqgError, ValueError, TypeError) as error:
         raise ScenarioError(f'{source}: {error}') from error
+
+
+def _read_plant_section(reader: _Reader) -> Tuple[str, Dict[str, Any], EffectsConfig]:
+    """Read ``plant: {kind, <the kind's options>, effects: {...}}`` (default: the model)."""
+    kind = reader.string('kind', default='model', choices=plant_kind_names())
+    specs = plant_kind(kind).options
+    options: Dict[str, Any] = {}
+    for spec in specs:
+        if spec.choices is not None:
+            options[spec.name] = reader.string(spec.name, default=spec.default,
+                                               choices=spec.choices)
+        elif isinstance(spec.default, int):
+            options[spec.name] = reader.integer(
+                spec.name, default=spec.default, low=int(spec.low),
+                high=None if spec.high == math.inf else int(spec.high))
+        else:
+            options[spec.name] = reader.number(spec.name, default=spec.default, low=spec.low,
+                                               high=spec.high, low_open=spec.low_open)
+    effects_reader = reader.section('effects')
+    effects = EffectsConfig(
+        encoder_counts=effects_reader.integer('encoder_counts', default=0, low=0,
+                                              high=2 ** 31 - 1),
+        delay_steps=effects_reader.integer('delay_steps', default=0, low=0, high=10 ** 6),
+        torque_limit=effects_reader.number('torque_limit', default=0.0, low=0.0))
+    effects_reader.finish(_EFFECT_KEYS)
+    reader.finish(('kind',) + tuple(spec.name for spec in specs) + ('effects',))
+    return kind, options, effects
 
 
 def scenario_from_dict(data: Mapping[str, Any], source: str = '<dict>',
@@ -455,14 +499,33 @@ def load_scenario(path_or_name: PathLike) -> Scenario:
         path = find_scenario(text)
     if not path.is_file():
         raise ScenarioError(f'{path}: no such scenario file')
-    try:
-        with open(path, 'r', encoding='utf-8') as stream:
-            data = yaml.load(stream, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader)
-    except yaml.YAMLError as error:
-        raise ScenarioError(f'{path}: not valid YAML: {error}') from error
-    except OSError as error:
-        raise ScenarioError(f'{path}: cannot be read: {error}') from error
+    data = read_yaml(path)
     return scenario_from_dict(data, source=str(path), default_name=path.stem)
+
+
+def read_yaml(path: PathLike) -> Any:
+    """
+    Read a YAML file safely: UTF-8, no aliases, no duplicate keys (PyYAML keeps the last).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+
+    Returns
+    -------
+    object
+        The parsed content (plain dicts, lists, strings and numbers).
+
+    Raises
+    ------
+    ScenarioError
+        If the file cannot be read, is not UTF-8, holds an alias (refused before anything is
+        built: a 533-byte alias bomb would expand to gigabytes) or is not valid YAML; the
+        message names the file (:mod:`alqg_ros.yaml_input`).
+
+    """
+    return load_yaml(path, 'scenario file', _UniqueKeyLoader)
 
 
 def config_dirs() -> List[Path]:
@@ -501,9 +564,8 @@ def config_dirs() -> List[Path]:
 
 def _is_scenario_file(path: Path) -> bool:
     try:
-        with open(path, 'r', encoding='utf-8') as stream:
-            data = yaml.safe_load(stream)
-    except (OSError, yaml.YAMLError):
+        data = load_yaml(path, 'scenario file')
+    except ScenarioError:
         return False
     return isinstance(data, Mapping) and 'truth' in data and 'version' in data
 

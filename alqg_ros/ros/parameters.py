@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import math
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
-from alqg_ros.core.errors import ParameterError, ScenarioError
+from alqg_ros.core.errors import ParameterError
 from alqg_ros.core.model import DEFAULT_CONSTANTS, NOMINAL_THETA, RobotConstants
 import numpy as np
 
@@ -174,6 +174,104 @@ def _robot_specs() -> List[ParamSpec]:
     ]
 
 
+def _plant_kind_specs() -> List[ParamSpec]:
+    """
+    Return ``plant.kind``, every registered kind's options and ``plant.effects.*``.
+
+    The options come from the kinds' own tables (:class:`alqg_ros.core.plant_kinds.OptionSpec`,
+    for example :data:`alqg_ros.plants.mujoco_options.MUJOCO_OPTIONS`), so a scenario file and
+    the plant node accept the same names and ranges.
+    """
+    import alqg_ros.plants  # noqa: F401 (registers the plant kinds outside core)
+    from alqg_ros.core.plant_kinds import plant_kind, plant_kind_names
+    kinds = plant_kind_names()
+    specs = [ParamSpec('plant.kind', 'string', 'model',
+                       'model (eqs. 1.2-1.11) or mujoco (rigid bodies on a floor, '
+                       'docs/physics.md)', choices=kinds)]
+    seen = set()
+    for kind in kinds:
+        for option in plant_kind(kind).options:
+            if option.name in seen:
+                continue
+            seen.add(option.name)
+            if option.choices is not None:
+                specs.append(ParamSpec(f'plant.{option.name}', 'string', option.default,
+                                       f'{kind}: {option.description}', choices=option.choices))
+                continue
+            integer = isinstance(option.default, int)
+            high = option.high if option.high != math.inf else (2 ** 31 - 1 if integer else 1e12)
+            specs.append(ParamSpec(
+                f'plant.{option.name}', 'integer' if integer else 'double', option.default,
+                f'{kind}: {option.description}', option.low, high, low_open=option.low_open))
+    specs += [
+        ParamSpec('plant.effects.encoder_counts', 'integer', 0,
+                  'encoder counts per wheel revolution; rates from differenced counts '
+                  '(0: exact rates)', 0, 2 ** 31 - 1),
+        ParamSpec('plant.effects.delay_steps', 'integer', 0,
+                  'measurement delay in whole control periods', 0, 10 ** 6),
+        ParamSpec('plant.effects.torque_limit', 'double', 0.0,
+                  'motor torque limit in N m, enforced by the driver on the voltage (0: none)',
+                  0.0, 1e6),
+        ParamSpec('odom_frame_id', 'string', 'odom',
+                  'header.frame_id of alqg/odom and alqg/ground_truth/odom'),
+        ParamSpec('base_frame_id', 'string', 'base_link', 'child_frame_id of the odometry'),
+    ]
+    return specs
+
+
+def plant_kind_config(values: Mapping[str, Any]) -> Dict[str, Any]:
+    """
+    Return the ``kind``, ``options`` and ``effects`` of a ``PlantConfig`` from parameters.
+
+    Parameters
+    ----------
+    values : mapping
+        Every parameter of :data:`PLANT_PARAMETERS`.
+
+    Returns
+    -------
+    dict
+        Keyword arguments of ``PlantConfig``.
+
+    """
+    from alqg_ros.core.plant_effects import EffectsConfig
+    from alqg_ros.core.plant_kinds import plant_kind
+    kind = values['plant.kind']
+    options = {option.name: values[f'plant.{option.name}']
+               for option in plant_kind(kind).options}
+    effects = EffectsConfig(encoder_counts=int(values['plant.effects.encoder_counts']),
+                            delay_steps=int(values['plant.effects.delay_steps']),
+                            torque_limit=float(values['plant.effects.torque_limit']))
+    return {'kind': kind, 'options': options, 'effects': effects}
+
+
+def plant_kind_parameters(config: Any) -> Dict[str, Any]:
+    """
+    Return the ``plant.*`` parameters of a ``PlantConfig`` (others of their defaults).
+
+    Parameters
+    ----------
+    config : alqg_ros.core.plant.PlantConfig
+        The plant.
+
+    Returns
+    -------
+    dict
+        Name -> value.
+
+    """
+    values = {spec.name: spec.default for spec in _plant_kind_specs()
+              if spec.name.startswith('plant.')}
+    values['plant.kind'] = str(config.kind)
+    for name, value in config.options:
+        values[f'plant.{name}'] = value
+    effects = config.effects
+    values.update({'plant.effects.encoder_counts': int(effects.encoder_counts),
+                   'plant.effects.delay_steps': int(effects.delay_steps),
+                   'plant.effects.torque_limit': float(effects.torque_limit)})
+    return values
+
+
 def _dt_spec() -> ParamSpec:
     """Return the control period parameter."""
     return ParamSpec('dt', 'double', 0.001, 'control period in s (the paper: 0.001)',
@@ -242,12 +340,16 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     ParamSpec('diagnostics_period', 'integer', 100,
               'publish the plant status on /diagnostics every this many steps', 1, 10 ** 9,
               dynamic=True),
+    ParamSpec('diagnostics_window', 'double', 1.0,
+              'sim s after a rejected or missed command during which /diagnostics stays WARN '
+              '(counters stay cumulative; the level returns to OK after it)', 0.0, 1e7,
+              dynamic=True),
     ParamSpec('startup_timeout', 'double', 30.0,
               'wall-clock s to wait for the controller and the subscribers before step 0',
               0.0, 3600.0, low_open=True),
     ParamSpec('exit_when_done', 'bool', True,
               'whether the plant process exits after the last step (duration > 0)'),
-] + _robot_specs())
+] + _robot_specs() + _plant_kind_specs())
 
 #: Parameters of the controller node.
 CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
@@ -267,6 +369,9 @@ CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               choices=('zoh', 'euler')),
     ParamSpec('initial_estimate', 'string', 'measurement', 'x_hat_0 = y_0 or zero',
               choices=('measurement', 'zero')),
+    ParamSpec('observer_measurement', 'string', 'held',
+              'measurement inside a period in eq. 1.19: held y_k, or continuous y(t) = x(t)',
+              choices=('held', 'continuous')),
     ParamSpec('adapter.kind', 'string', 'paper',
               'parameter adapter: paper (eq. 1.23), none, or another kind the core registers '
               '(rls, oracle...); checked by the core'),
@@ -294,6 +399,14 @@ CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               choices=('clamp', 'back_calculation', 'none')),
     ParamSpec('anti_windup_time', 'double', 0.005, 'back-calculation time constant in s',
               0.0, 1e3, low_open=True),
+    ParamSpec('design_model', 'string', 'paper',
+              'inertia model the controller designs from: paper (eqs. 1.4-1.5) or rigid_body '
+              "(with the wheels' translational mass and yaw inertia)",
+              choices=('paper', 'rigid_body')),
+    ParamSpec('design_delay', 'integer', 0,
+              'steps between the estimates of a step and the first command with the gains '
+              "designed from them (0: the paper's per-step design; lockstep only, realtime "
+              'runs the design beside the control law)', 0, 10 ** 6),
     ParamSpec('mode', 'string', 'lockstep',
               'lockstep: one step per measurement, set-point of the same stamp; realtime: '
               'the newest measurement only (older ones are skipped), newest set-point at or '
@@ -455,7 +568,8 @@ def declare_node_parameters(node: Any, specs: Sequence[ParamSpec],
     Raises
     ------
     ParameterError
-        If an override has the wrong type or is out of range (the key and range are named).
+        If an override has the wrong type or is out of range (the key and range are named);
+        its ``parameter`` attribute holds the parameter's name.
 
     """
     from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
@@ -485,13 +599,18 @@ def declare_node_parameters(node: Any, specs: Sequence[ParamSpec],
         try:
             value = node.declare_parameter(spec.name, spec.default, descriptor).value
         except (InvalidParameterTypeException, InvalidParameterValueException) as error:
-            raise ParameterError(f'node {node.get_name()!r}: parameter {spec.name!r}: '
-                                 f'expected {spec.range_text()}: {error}') from error
+            refused = ParameterError(f'node {node.get_fully_qualified_name()!r}: parameter '
+                                     f'{spec.name!r}: expected {spec.range_text()}: {error}')
+            refused.parameter = spec.name
+            raise refused from error
         if spec.kind == 'double_array':
             value = [float(v) for v in value]
         reason = check_value(spec, value)
         if reason is not None:
-            raise ParameterError(f'node {node.get_name()!r}: parameter {spec.name!r}: {reason}')
+            refused = ParameterError(f'node {node.get_fully_qualified_name()!r}: parameter '
+                                     f'{spec.name!r}: {reason}')
+            refused.parameter = spec.name
+            raise refused
         values[spec.name] = value
 
     def _callback(parameters: List[Any]) -> Any:
@@ -570,7 +689,8 @@ def plant_config(values: Mapping[str, Any]) -> Any:
                        x0=tuple(values['x0']), dt=values['dt'],
                        sensor_noise_std=tuple(values['sensor_noise_std']),
                        process_noise_std=tuple(values['process_noise_std']),
-                       seed=int(values['seed']), integrator=integrator)
+                       seed=int(values['seed']), integrator=integrator,
+                       **plant_kind_config(values))
 
 
 def adapter_config(values: Mapping[str, Any], base: Any = None) -> Any:
@@ -633,10 +753,13 @@ def controller_config(values: Mapping[str, Any]) -> Any:
         adapter=adapter_config(values),
         observer_discretisation=values['observer_discretisation'],
         initial_estimate=values['initial_estimate'],
+        observer_measurement=values['observer_measurement'],
         integral_action=bool(values['integral_action']),
         integral_weight=tuple(values['integral_weight']),
         voltage_limit=values['voltage_limit'] if values['voltage_limit'] > 0.0 else None,
-        anti_windup=values['anti_windup'], anti_windup_time=values['anti_windup_time'])
+        anti_windup=values['anti_windup'], anti_windup_time=values['anti_windup_time'],
+        design_model=values['design_model'],
+        design_delay=int(values['design_delay']))
 
 
 def square_wave(values: Mapping[str, Any]) -> Any:
@@ -721,6 +844,7 @@ def plant_parameters(config: Any, duration: float) -> Dict[str, Any]:
         'integrator.max_substeps': int(config.integrator.max_substeps),
     }
     values.update(robot_parameters(config.constants))
+    values.update(plant_kind_parameters(config))
     return values
 
 
@@ -759,6 +883,7 @@ def controller_parameters(config: Any) -> Dict[str, Any]:
         'kalman.process_noise': _floats(config.process_noise),
         'observer_discretisation': str(config.observer_discretisation),
         'initial_estimate': str(config.initial_estimate),
+        'observer_measurement': str(config.observer_measurement),
         'adapter.kind': str(adapter.kind), 'adapter.gamma': _floats(adapter.gamma),
         'adapter.lower': _floats(adapter.bounds.lower),
         'adapter.upper': _floats(adapter.bounds.upper),
@@ -769,6 +894,8 @@ def controller_parameters(config: Any) -> Dict[str, Any]:
         'voltage_limit': 0.0 if limit is None else float(limit),
         'anti_windup': str(getattr(config, 'anti_windup', 'clamp')),
         'anti_windup_time': float(getattr(config, 'anti_windup_time', 0.005)),
+        'design_model': str(getattr(config, 'design_model', 'paper')),
+        'design_delay': int(getattr(config, 'design_delay', 0)),
     }
     values.update(robot_parameters(config.constants))
     return values
@@ -843,193 +970,7 @@ def _scenario_part(scenario: Any, names: Sequence[str]) -> Any:
     raise ParameterError(f'scenario {type(scenario).__name__} has none of {list(names)}')
 
 
-# --------------------------------------------------------------------------------------------
-# Params files
-# --------------------------------------------------------------------------------------------
-
-def params_document(per_node: Mapping[str, Mapping[str, Any]]) -> Dict[str, Any]:
-    """
-    Build the YAML document of a ``--params-file`` (``/<node>: ros__parameters: ...``).
-
-    Parameters
-    ----------
-    per_node : mapping
-        Node name -> flat parameter dict (dotted names).
-
-    Returns
-    -------
-    dict
-        The document, ready for ``yaml.safe_dump``.
-
-    """
-    document = {}
-    for node, values in per_node.items():
-        nested: Dict[str, Any] = {}
-        for name, value in sorted(values.items()):
-            parts = name.split('.')
-            here = nested
-            for part in parts[:-1]:
-                here = here.setdefault(part, {})
-            here[parts[-1]] = value
-        document[f'/{node}'] = {'ros__parameters': nested}
-    return document
-
-
-def write_params_file(per_node: Mapping[str, Mapping[str, Any]], path: str) -> str:
-    """
-    Write a ``--params-file`` for the nodes.
-
-    Parameters
-    ----------
-    per_node : mapping
-        Node name -> flat parameter dict.
-    path : str
-        Output file.
-
-    Returns
-    -------
-    str
-        ``path``.
-
-    """
-    import yaml
-    with open(path, 'w', encoding='utf-8') as stream:
-        stream.write('# Generated by alqg run: the ROS parameters of one scenario.\n')
-        yaml.safe_dump(params_document(per_node), stream, default_flow_style=None,
-                       sort_keys=True, width=99)
-    return path
-
-
-def _flatten(prefix: str, tree: Mapping[str, Any], out: Dict[str, Any]) -> None:
-    """Flatten nested parameter dicts into dotted names."""
-    for key, value in tree.items():
-        name = f'{prefix}.{key}' if prefix else str(key)
-        if isinstance(value, Mapping):
-            _flatten(name, value, out)
-        else:
-            out[name] = value
-
-
-def _nodes_of_key(key: str, nodes: Sequence[str]) -> List[str]:
-    """Return the nodes that a params-file node key applies to."""
-    if key in ('/**', '**'):
-        return list(nodes)
-    stripped = key.lstrip('/')
-    if stripped.startswith('**/'):
-        stripped = stripped[3:]
-    return [stripped] if stripped in nodes else []
-
-
-def read_params_file(path: str, nodes: Optional[Sequence[str]] = None
-                     ) -> Dict[str, Dict[str, Any]]:
-    """
-    Read and check a ``--params-file`` against the node tables.
-
-    Parameters
-    ----------
-    path : str
-        The YAML file.
-    nodes : sequence of str, optional
-        Nodes to check (default: plant, controller, reference).
-
-    Returns
-    -------
-    dict
-        Node name -> flat dict of the values the file sets for that node (later entries of
-        the file override earlier ones, as rcl applies them).
-
-    Raises
-    ------
-    ScenarioError
-        Naming the file, the key and the allowed range, for a missing or unreadable file,
-        an unknown node or parameter, a wrong type or a value out of range.
-
-    """
-    import yaml
-    nodes = list(nodes or NODE_PARAMETERS)
-    try:
-        with open(path, encoding='utf-8') as stream:
-            document = yaml.safe_load(stream)
-    except OSError as error:
-        raise ScenarioError(f'{path}: cannot read params file: {error}') from error
-    except yaml.YAMLError as error:
-        raise ScenarioError(f'{path}: not valid YAML: {error}') from error
-    if not isinstance(document, Mapping):
-        raise ScenarioError(f'{path}: expected a mapping of node names to '
-                            f'{{ros__parameters: ...}}, got {type(document).__name__}')
-    result: Dict[str, Dict[str, Any]] = {node: {} for node in nodes}
-    for key, body in document.items():
-        every = _nodes_of_key(str(key), list(NODE_PARAMETERS))
-        if not every:
-            raise ScenarioError(f'{path}: node key {key!r} matches none of the nodes '
-                                f'{list(NODE_PARAMETERS)} (use /** or /<node>)')
-        if not isinstance(body, Mapping) or set(body) != {'ros__parameters'}:
-            raise ScenarioError(f'{path}: {key}: expected exactly one key ros__parameters, '
-                                f'got {sorted(body) if isinstance(body, Mapping) else body!r}')
-        flat: Dict[str, Any] = {}
-        _flatten('', body['ros__parameters'] or {}, flat)
-        for name, value in flat.items():
-            if name in BUILTIN_PARAMETERS:
-                continue
-            owners = [node for node in every if name in spec_map(NODE_PARAMETERS[node])]
-            if not owners:
-                known = sorted(set().union(*(spec_map(NODE_PARAMETERS[n]) for n in every)))
-                raise ScenarioError(f'{path}: {key}: unknown parameter {name!r}; the '
-                                    f'parameters of {every} are {known}')
-            for node in owners:
-                if node not in result:
-                    continue
-                spec = spec_map(NODE_PARAMETERS[node])[name]
-                reason = check_value(spec, value)
-                if reason is not None:
-                    raise ScenarioError(f'{path}: {key}: parameter {name!r} of node {node}: '
-                                        f'{reason}')
-                result[node][name] = value
-    return result
-
-
-def check_params_file(path: str, nodes: Optional[Sequence[str]] = None) -> None:
-    """
-    Refuse a params file with a wrong key, type or range (see :func:`read_params_file`).
-
-    Parameters
-    ----------
-    path : str
-        The YAML file.
-    nodes : sequence of str, optional
-        Nodes to check.
-
-    Raises
-    ------
-    ScenarioError
-        As :func:`read_params_file`.
-
-    """
-    read_params_file(path, nodes)
-
-
-def params_files_from_args(args: Sequence[str]) -> List[str]:
-    """
-    Return the ``--params-file`` paths of a ROS command line.
-
-    Parameters
-    ----------
-    args : sequence of str
-        The command line (``sys.argv``).
-
-    Returns
-    -------
-    list of str
-        The paths, in order.
-
-    """
-    paths = []
-    inside = False
-    for index, arg in enumerate(args):
-        if arg == '--ros-args':
-            inside = True
-        elif arg == '--':
-            inside = False
-        elif inside and arg == '--params-file' and index + 1 < len(args):
-            paths.append(args[index + 1])
-    return paths
+# Params files live in alqg_ros.ros.params_files; these names stay importable from here.
+from alqg_ros.ros.params_files import (check_params_file, params_document,  # noqa: E402,F401,I100
+                                       params_files_from_args, read_params_file,
+                                       write_params_file)

@@ -35,8 +35,18 @@ Before step 0 the plant waits (up to ``startup_timeout``) until a controller pub
 commands and ``expected_subscribers`` readers are matched on ``alqg/joint_states`` (and
 ``expected_truth_subscribers`` on the ground-truth topics), so nothing of step 0 is lost.
 
-Wheel angles (JointState.position) integrate the true wheel rates with the trapezoidal rule;
-they are for display and odometry only and never enter the control loop.
+Wheel angles (JointState.position) are the plant's true wheel angles (the model plant
+integrates its rates with the trapezoidal rule); they are for display only and never enter the
+control loop.
+
+The plant is any registered kind (parameter ``plant.kind``: ``model`` or ``mujoco``, with the
+kind's options ``plant.*`` and the effects ``plant.effects.*``), built by
+:func:`alqg_ros.core.plant_kinds.make_plant`. Every ``twist_period`` steps the node also
+publishes ``alqg/odom`` (``nav_msgs/Odometry`` as diff_drive_controller: the pose integrated
+from the measured wheel rates, :class:`alqg_ros.core.odometry.DiffDriveOdometry`, the twist of
+the measured rates, frames ``odom_frame_id`` / ``base_frame_id``) and beside it
+``alqg/ground_truth/odom``, the plant's true pose and twist (the MuJoCo chassis; for the model
+plant the rolling kinematics of its true rates), both only while someone subscribes.
 """
 
 import sys
@@ -44,13 +54,19 @@ import time
 from typing import Any, Dict, List, Optional
 
 from alqg_ros.core.errors import AlqgError, ParameterError
+from alqg_ros.core.log_histogram import LogHistogram
 from alqg_ros.core.model import body_twist
-from alqg_ros.core.plant import Plant
+from alqg_ros.core.odometry import DiffDriveOdometry
+from alqg_ros.core.plant_interface import PlantInterface
+from alqg_ros.core.plant_kinds import make_plant
 from alqg_ros.core.timebase import period_ns, step_count, step_stamp_ns
 from alqg_ros.ros import conversions
 from alqg_ros.ros.applied_command import AppliedCommandEncoder
-from alqg_ros.ros.node_common import publish_if_subscribed, run_node, ThrottledLog
+from alqg_ros.ros.node_common import (publish_if_subscribed, run_node, subscriber_nodes,
+                                      ThrottledLog)
+from alqg_ros.ros.odometry_conversions import Odometry, odometry_message
 from alqg_ros.ros.parameters import declare_node_parameters, plant_config, PLANT_PARAMETERS
+from alqg_ros.ros.plant_status import plant_status_level
 from alqg_ros.ros.qos import qos, topic
 import numpy as np
 from rclpy.clock import Clock, ClockType
@@ -83,7 +99,7 @@ class PlantNode(Node):
                                                self._on_parameters)
         values = self._values
         try:
-            self._plant = Plant(plant_config(values))
+            self._plant = make_plant(plant_config(values))
         except AlqgError as error:
             raise ParameterError(f'node {self.get_name()!r}: {error}') from error
         self._dt = float(values['dt'])
@@ -104,6 +120,10 @@ class PlantNode(Node):
                                                  qos('joint_states'))
         self._pub_twist = self.create_publisher(conversions.TwistStamped, topic('body_twist'),
                                                 qos('body_twist'))
+        self._pub_odom = self.create_publisher(Odometry, topic('odom'), qos('odom'))
+        self._pub_truth_odom = self.create_publisher(
+            Odometry, topic('ground_truth_odom'), qos('ground_truth_odom'))
+        self._odometry = DiffDriveOdometry(self._plant.config.constants)
         self._pub_diag = self.create_publisher(conversions.DiagnosticArray, topic('diagnostics'),
                                                qos('diagnostics'))
         self._pub_applied = self.create_publisher(
@@ -129,7 +149,9 @@ class PlantNode(Node):
         self.counters: Dict[str, int] = {
             'commands_applied': 0, 'commands_rejected': 0, 'commands_missed': 0,
             'commands_late': 0, 'commands_stale': 0, 'watchdog_trips': 0}
-        self.latencies: List[float] = []
+        #: Command latencies (publish of step k -> its command), s: fixed memory, O(1) a step.
+        self.latency = LogHistogram()
+        self._last_problem_k: Optional[int] = None   # last rejected or missed command
         self._created_at = time.monotonic()
         #: ``time.monotonic()`` at step 0 and after the last step (None until then).
         self.started_at: Optional[float] = None
@@ -140,7 +162,7 @@ class PlantNode(Node):
 
     # ----------------------------------------------------------------------------------------
     @property
-    def plant(self) -> Plant:
+    def plant(self) -> PlantInterface:
         """Return the core Plant object, for reading its state."""
         return self._plant
 
@@ -177,7 +199,7 @@ class PlantNode(Node):
             ready = ready and min(self._pub_truth.get_subscription_count(),
                                   self._pub_truth_params.get_subscription_count(),
                                   self._pub_applied.get_subscription_count(),
-                                  self._pub_clock.get_subscription_count()) >= truth_needed
+                                  subscriber_nodes(self, self._pub_clock)) >= truth_needed
         if not ready:
             waited = time.monotonic() - self._created_at
             if waited > self._values['startup_timeout']:
@@ -221,6 +243,7 @@ class PlantNode(Node):
                               lambda: conversions.encode_array(plant.true_params()))
         if k % self._values['twist_period'] == 0:
             publish_if_subscribed(self._pub_twist, lambda: self._twist(stamp, x_true))
+            self._publish_odometry(stamp, y)
         self._published_at = time.monotonic()
         self._fresh_command = False
         self._waiting = True
@@ -232,12 +255,23 @@ class PlantNode(Node):
         linear, angular = body_twist(x_true[:2], self._plant.config.constants)
         return conversions.twist_message(stamp, linear, angular)
 
+    def _publish_odometry(self, stamp: int, y: np.ndarray) -> None:
+        """Publish the wheel odometry and the true pose (each only while subscribed)."""
+        plant, values = self._plant, self._values
+        frames = (values['odom_frame_id'], values['base_frame_id'])
+        publish_if_subscribed(self._pub_odom, lambda: odometry_message(
+            stamp, self._odometry.pose, np.array(body_twist(y[:2], plant.config.constants)),
+            *frames))
+        publish_if_subscribed(self._pub_truth_odom, lambda: odometry_message(
+            stamp, plant.true_pose(), plant.true_twist(), *frames))
+
     def _apply(self, u: np.ndarray) -> None:
         """Integrate over one period with ``u`` held; finish or publish the next step."""
         plant = self._plant
-        rates_before = plant.true_state[:2]
         stamp = step_stamp_ns(plant.k, self._dt)
         publish_if_subscribed(self._pub_applied, lambda: self._encode_applied(stamp, u))
+        # odometry from velocity feedback: the measured rates of the step times dt
+        self._odometry.update(plant.measure()[:2] * self._dt)
         try:
             plant.step(u)
         except AlqgError as error:
@@ -247,7 +281,7 @@ class PlantNode(Node):
             self.get_logger().error(self._failure)
             self._finish()
             return
-        self._angles = self._angles + 0.5 * self._dt * (rates_before + plant.true_state[:2])
+        self._angles = plant.wheel_angles()
         self._waiting = False
         if self._n_steps is not None and plant.k >= self._n_steps:
             self._finish()
@@ -274,6 +308,7 @@ class PlantNode(Node):
             u = conversions.command_from_cdr(data, self._values['max_voltage'])
         except AlqgError as error:
             self.counters['commands_rejected'] += 1
+            self._last_problem_k = self._plant.k
             self._log.warn('bad_command', f'rejected command: {error}')
             return
         now = time.monotonic()
@@ -288,12 +323,12 @@ class PlantNode(Node):
             if not self._waiting:
                 self.counters['commands_stale'] += 1
                 return
-            self.latencies.append(now - self._published_at)
+            self.latency.add(now - self._published_at)
             self.counters['commands_applied'] += 1
             self._apply(u)
         else:
             if not self._fresh_command:
-                self.latencies.append(now - self._published_at)
+                self.latency.add(now - self._published_at)
             self._fresh_command = True
             self._latest_command = u
 
@@ -304,6 +339,7 @@ class PlantNode(Node):
         if time.monotonic() - self._published_at < self._values['lockstep_timeout']:
             return
         self.counters['commands_missed'] += 1
+        self._last_problem_k = self._plant.k
         if not self._in_timeout:
             self._in_timeout = True
             self.counters['watchdog_trips'] += 1
@@ -334,6 +370,7 @@ class PlantNode(Node):
                     f'no command for {timeout} s: applying 0 V until commands return')
             u = np.zeros(2)
             self.counters['commands_missed'] += 1
+            self._last_problem_k = self._plant.k
         self._apply(u)
 
     # ----------------------------------------------------------------------------------------
@@ -344,26 +381,18 @@ class PlantNode(Node):
         Returns
         -------
         dict
-            ``{'p50': ..., 'p99': ..., 'n': ...}`` (NaN when no command arrived).
+            ``{'p50': ..., 'p99': ..., 'n': ...}`` (NaN when no command arrived), from the
+            fixed histogram :attr:`latency` (within 0.5 %: :mod:`alqg_ros.core.log_histogram`).
 
         """
-        if not self.latencies:
-            return {'p50': float('nan'), 'p99': float('nan'), 'n': 0}
-        values = np.asarray(self.latencies)
-        return {'p50': float(np.percentile(values, 50)), 'p99': float(np.percentile(values, 99)),
-                'n': int(values.size)}
+        return self.latency.summary()
 
     def publish_status(self) -> None:
         """Publish the plant status on ``/diagnostics`` (counters, watchdog, latency)."""
-        level = conversions.LEVEL_OK
-        message = 'running' if self._started and not self._done else (
-            'done' if self._done else 'waiting for the controller')
-        if self._in_timeout:
-            level, message = conversions.LEVEL_WARN, 'watchdog: no commands, applying 0 V'
-        elif self.counters['commands_rejected'] or self.counters['commands_missed']:
-            level = conversions.LEVEL_WARN
-        if getattr(self, '_failure', None):
-            level, message = conversions.LEVEL_ERROR, self._failure
+        level, message = plant_status_level(
+            self._plant.k, started=self._started, done=self._done, failure=self.failed,
+            in_timeout=self._in_timeout, last_problem_step=self._last_problem_k,
+            window_steps=step_count(self._values['diagnostics_window'], self._dt))
         latency = self.latency_percentiles()
         values = dict(self.counters)
         values.update({'step': self._plant.k, 'mode': self._mode,
