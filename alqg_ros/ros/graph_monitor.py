@@ -23,7 +23,7 @@ from alqg_ros.core.run_record import RunRecord, RunRecordBuilder
 from alqg_ros.core.timebase import period_ns, step_from_stamp_ns, step_time
 from alqg_ros.ros import conversions
 from alqg_ros.ros.applied_command import applied_command_from_cdr
-from alqg_ros.ros.qos import qos, topic
+from alqg_ros.ros.qos import keep_all, qos, topic
 from alqg_ros.ros.stamp_sequence import AHEAD, IN_SEQUENCE, stamp_verdict
 import numpy as np
 from rclpy.node import Node
@@ -67,8 +67,12 @@ class GraphMonitor(Node):
         self.diagnostics: List[conversions.DiagnosticArray] = []
 
         # the per-step topics raw: read from their CDR bytes without building messages
+        # keep_all readers: a monitor that falls behind (three recorded runs on two cores)
+        # keeps every sample it was sent instead of dropping the oldest beyond the depth;
+        # the DDS reader's resource limits then hold the writers back (issue 13 point 3)
         def raw(msg_type: Any, key: str, callback: Any) -> None:
-            self.create_subscription(msg_type, topic(key), callback, qos(key), raw=True)
+            self.create_subscription(msg_type, topic(key), callback, keep_all(qos(key)),
+                                     raw=True)
 
         raw(conversions.JointState, 'joint_states', lambda m: self._stamped('y', m))
         raw(conversions.JointState, 'ground_truth', self._on_truth)

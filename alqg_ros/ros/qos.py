@@ -119,6 +119,25 @@ def command_queue_qos() -> QoSProfile:
                       durability=DurabilityPolicy.VOLATILE)
 
 
+def keep_all(profile: QoSProfile) -> QoSProfile:
+    """
+    Return ``profile`` with a keep_all history (a reader that must not drop what it was sent).
+
+    Parameters
+    ----------
+    profile : rclpy.qos.QoSProfile
+        A topic's profile.
+
+    Returns
+    -------
+    rclpy.qos.QoSProfile
+        The same reliability, durability and depth, history keep_all.
+
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=profile.depth,
+                      reliability=profile.reliability, durability=profile.durability)
+
+
 #: Topic names (relative, so a namespace or remap moves them), and their QoS.
 TOPICS = {
     'clock': ('/clock', data_qos),
