@@ -139,6 +139,7 @@ def main(argv=None) -> int:
     n_steps = scenario.n_steps
     offline = compute_metrics(run_offline(scenario))
     work = Path(args.keep or tempfile.mkdtemp(prefix='alqg-concurrent-'))
+    work.mkdir(parents=True, exist_ok=True)
     env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONUNBUFFERED='1')
     env.pop('ROS_DOMAIN_ID', None)
     print(f'{args.runs} x alqg run --scenario {args.scenario} --duration {args.duration} '

@@ -181,3 +181,38 @@ def test_scenario_names_that_leave_the_output_directory_are_refused_before_runni
     err = capsys.readouterr().err
     assert code == 2, err
     assert 'scenario name' in err and 'Traceback' not in err
+
+
+def test_concurrent_recorded_runs_under_cpu_load_lose_no_message(tmp_path):
+    # the short form of issue 13 point 3 (the 3 x 10 s target: benchmarks/bench_concurrent_runs)
+    from mcap.reader import make_reader
+    hog = subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+    runs = []
+    try:
+        for i in range(2):
+            runs.append(subprocess.Popen(
+                [sys.executable, '-P', '-m', 'alqg_ros.cli.main', 'run', '--scenario', 'known',
+                 '--duration', '1.5', '--no-plots', '--out', str(tmp_path / f'out{i}'),
+                 '--record', str(tmp_path / f'bags{i}')],
+                env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True))
+        results = [(run.wait(300), run.stderr.read()) for run in runs]
+    finally:
+        hog.kill()
+        hog.wait()
+        for run in runs:
+            if run.poll() is None:
+                run.kill()
+                run.wait()
+    for i, (code, err) in enumerate(results):
+        assert code == 0, err
+        counts, previous, ordered = {}, -1, True
+        with open(tmp_path / f'bags{i}' / 'known' / 'known_0.mcap', 'rb') as stream:
+            for _, channel, message in make_reader(stream).iter_messages(log_time_order=False):
+                counts[channel.topic] = counts.get(channel.topic, 0) + 1
+                ordered = ordered and message.log_time >= previous
+                previous = message.log_time
+        for topic in ('/alqg/joint_states', '/alqg/applied_command', '/alqg/command',
+                      '/alqg/state_estimate', '/alqg/param_estimates',
+                      '/alqg/ground_truth/joint_states', '/alqg/ground_truth/params'):
+            assert counts.get(topic) == 1500, (topic, counts.get(topic))
+        assert ordered

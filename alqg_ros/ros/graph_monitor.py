@@ -15,8 +15,9 @@ writer's samples arrive in order: a lost sample leaves a gap that the next one c
 single forged stamp is not followed by its successor).
 """
 
+import collections
 import time
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Deque, Dict, Optional, Tuple
 
 from alqg_ros.core.errors import AlqgError, ShapeError
 from alqg_ros.core.run_record import RunRecord, RunRecordBuilder
@@ -27,6 +28,10 @@ from alqg_ros.ros.qos import keep_all, qos, topic
 from alqg_ros.ros.stamp_sequence import AHEAD, IN_SEQUENCE, stamp_verdict
 import numpy as np
 from rclpy.node import Node
+
+
+#: How many /diagnostics messages the monitor keeps (the newest).
+DIAGNOSTICS_KEPT = 100
 
 
 class GraphMonitor(Node):
@@ -64,7 +69,9 @@ class GraphMonitor(Node):
         self.first_message_time: Optional[float] = None
         self.last_message_time: Optional[float] = None
         self.last_params: Optional[conversions.DiagnosticArray] = None
-        self.diagnostics: List[conversions.DiagnosticArray] = []
+        #: The newest /diagnostics messages (bounded: a soak must not grow the monitor).
+        self.diagnostics: Deque[conversions.DiagnosticArray] = collections.deque(
+            maxlen=DIAGNOSTICS_KEPT)
 
         # the per-step topics raw: read from their CDR bytes without building messages
         # keep_all readers: a monitor that falls behind (three recorded runs on two cores)
@@ -86,7 +93,7 @@ class GraphMonitor(Node):
         self.create_subscription(conversions.DiagnosticArray, topic('params'), self._on_params,
                                  qos('params'))
         self.create_subscription(conversions.DiagnosticArray, topic('diagnostics'),
-                                 self.diagnostics.append, qos('diagnostics'))
+                                 self._on_diagnostics, qos('diagnostics'))
         self.subscribed_topics = [topic(key) for key in (
             'joint_states', 'ground_truth', 'ground_truth_params', 'state_estimate',
             'applied_command', 'param_estimates', 'reference')]
@@ -158,6 +165,10 @@ class GraphMonitor(Node):
             self.rejected += 1
             return
         self._store('r', stamp, r)
+
+    def _on_diagnostics(self, msg: conversions.DiagnosticArray) -> None:
+        """Keep a /diagnostics message (the newest :data:`DIAGNOSTICS_KEPT`)."""
+        self.diagnostics.append(msg)
 
     def _on_params(self, msg: conversions.DiagnosticArray) -> None:
         """Keep the newest controller diagnostics."""

@@ -70,6 +70,7 @@ from alqg_ros.ros.plant_status import plant_status_level
 from alqg_ros.ros.qos import qos, topic
 import numpy as np
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 
 
@@ -137,6 +138,8 @@ class PlantNode(Node):
         self._encode_truth = conversions.StateEncoder()
         self._encode_joints = conversions.StateEncoder()
         self._encode_applied = AppliedCommandEncoder()
+        self._acked_publishers = (self._pub_joints, self._pub_truth, self._pub_truth_params,
+                                  self._pub_applied, self._pub_clock)
         self._angles = np.zeros(2)
         self._started = False
         self._done = False
@@ -148,7 +151,7 @@ class PlantNode(Node):
         self._in_timeout = False
         self.counters: Dict[str, int] = {
             'commands_applied': 0, 'commands_rejected': 0, 'commands_missed': 0,
-            'commands_late': 0, 'commands_stale': 0, 'watchdog_trips': 0}
+            'commands_late': 0, 'commands_stale': 0, 'watchdog_trips': 0, 'ack_timeouts': 0}
         #: Command latencies (publish of step k -> its command), s: fixed memory, O(1) a step.
         self.latency = LogHistogram()
         self._last_problem_k: Optional[int] = None   # last rejected or missed command
@@ -226,10 +229,31 @@ class PlantNode(Node):
             self._step_timer = self.create_timer(self._dt, self._realtime_tick,
                                                  clock=self._steady)
 
+    def _wait_for_readers(self) -> None:
+        """
+        Lockstep: every ``ack_window`` steps, wait until every reader acknowledged what was sent.
+
+        A reliable keep_last 1000 writer drops a sample that some reader has not acknowledged
+        after 1000 more; a monitor or recorder that falls that far behind (three recorded runs
+        on two cores) then loses it. Waiting here, every ``ack_window`` (< 1000) steps, for the
+        acknowledgements of the plant's writers makes a slow reader slow the graph instead:
+        nothing is dropped at any load (issue 13 point 3). A reader that does not acknowledge
+        within ``lockstep_timeout`` is logged and counted (``ack_timeouts``), and the run goes on.
+        """
+        timeout = Duration(seconds=float(self._values['lockstep_timeout']))
+        for pub in self._acked_publishers:
+            if pub.get_subscription_count() and not pub.wait_for_all_acked(timeout):
+                self.counters['ack_timeouts'] += 1
+                self._log.warn('ack', f'{pub.topic_name}: a reader did not acknowledge within '
+                                      f'{self._values["lockstep_timeout"]} s')
+
     def _publish_step(self) -> None:
         """Publish step ``k``: measurement, clock, ground truth, body twist (in that order)."""
         plant = self._plant
         k = plant.k
+        window = self._values['ack_window']
+        if window and k and k % window == 0 and self._mode == 'lockstep':
+            self._wait_for_readers()
         stamp = step_stamp_ns(k, self._dt)
         y = plant.measure()
         # the measurement first: the controller starts while the rest goes out
