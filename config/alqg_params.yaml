@@ -118,6 +118,13 @@
     max_linear: 10.0
     # [reference] largest accepted cmd_vel angular.z in rad/s; a double in (0.0, 1000000.0]
     max_angular: 50.0
+    # [plant, controller, reference] joint name of the right wheel in JointState messages (one:
+    # the model has one motor per side); read by name in any order, other joints ignored; a list
+    # of non-empty strings of length 1
+    right_wheel_names: [right_wheel_joint]
+    # [plant, controller, reference] joint name of the left wheel in JointState messages; a list
+    # of non-empty strings of length 1
+    left_wheel_names: [left_wheel_joint]
     truth:
       # [plant] true parameters [k_f, k_bw_r, k_bw_l]; a list of doubles of length 3 each in [0.0,
       # 1000000.0]

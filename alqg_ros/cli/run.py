@@ -451,7 +451,8 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
                             'process_model': 'in-process' if args.in_process else 'multi-process',
                             'params_files': [str(p) for p in params_files]}
     try:
-        monitor = GraphMonitor(dt, context=context)
+        from alqg_ros.ros.parameters import wheel_joints
+        monitor = GraphMonitor(dt, joints=wheel_joints(effective['plant']), context=context)
         nodes.append(monitor)
         executor.add_node(monitor)
         deadline = time.monotonic() + timeout

@@ -47,7 +47,8 @@ from alqg_ros.core.timebase import step_count, step_from_stamp_ns
 from alqg_ros.ros import conversions
 from alqg_ros.ros.node_common import publish_if_subscribed, run_node, ThrottledLog
 from alqg_ros.ros.parameters import (adapter_config, controller_config,
-                                     CONTROLLER_PARAMETERS, declare_node_parameters)
+                                     CONTROLLER_PARAMETERS, declare_node_parameters,
+                                     wheel_joints)
 from alqg_ros.ros.qos import data_qos, qos, topic
 import numpy as np
 from rclpy.node import Node
@@ -81,6 +82,7 @@ class ControllerNode(Node):
         self._values = declare_node_parameters(self, CONTROLLER_PARAMETERS,
                                                self._on_parameters)
         self._realtime = self._values['mode'] == 'realtime'
+        self._joints = wheel_joints(self._values)
         try:
             config = controller_config(self._values)
             if self._realtime:
@@ -126,7 +128,7 @@ class ControllerNode(Node):
                                      topic('ground_truth_params'), self._on_truth_params,
                                      qos('ground_truth_params'))
 
-        self._encode_estimate = conversions.StateEncoder()
+        self._encode_estimate = conversions.StateEncoder(joints=self._joints)
         self._measurements: Dict[int, np.ndarray] = {}
         self._references: Dict[int, np.ndarray] = {}
         self._last_stamp: Optional[int] = None
@@ -177,7 +179,8 @@ class ControllerNode(Node):
         """Store a measurement (serialised JointState); run the step if its set-point is there."""
         try:
             stamp, y = conversions.state_from_cdr(
-                data, 'joint_states', self._values['max_rate'], self._values['max_torque'])
+                data, 'joint_states', self._values['max_rate'], self._values['max_torque'],
+                self._joints)
         except AlqgError as error:
             self._reject('rejected_measurements', None, error)
             return
@@ -198,7 +201,8 @@ class ControllerNode(Node):
     def _on_reference(self, data: bytes) -> None:
         """Store a set-point (serialised JointState) by stamp and run a waiting step."""
         try:
-            stamp, r = conversions.setpoint_from_cdr(data, 'reference', self._values['max_rate'])
+            stamp, r = conversions.setpoint_from_cdr(data, 'reference', self._values['max_rate'],
+                                                     self._joints)
         except AlqgError as error:
             self._reject('rejected_references', None, error)
             return

@@ -14,6 +14,7 @@ from typing import Any, Dict, Iterable, Optional, Sequence, Tuple
 from alqg_ros.core.errors import InputTypeError, NonFiniteError, ParameterError, ShapeError
 from alqg_ros.core.timebase import NANOSECONDS_PER_SECOND
 from alqg_ros.ros import cdr
+from alqg_ros.ros.joint_names import DEFAULT_JOINTS, WheelJoints
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped
@@ -23,8 +24,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 
-#: Joint names of the two wheels, in the order of the state vector (right, left).
-JOINT_NAMES = ('right_wheel_joint', 'left_wheel_joint')
+#: Default joint names of the two wheels, in the order of the state vector (right, left);
+#: the nodes take others from ``right_wheel_names`` / ``left_wheel_names`` (joint_names.py).
+JOINT_NAMES = DEFAULT_JOINTS.names
 
 #: Diagnostic levels (diagnostic_msgs/DiagnosticStatus) as Python ints.
 LEVEL_OK = int.from_bytes(DiagnosticStatus.OK, 'little')
@@ -191,9 +193,9 @@ class StateEncoder:
 
     """
 
-    def __init__(self, frame_id: str = '') -> None:
-        """Precompute the joint names and the frame."""
-        self._encode = cdr.JointStateEncoder(JOINT_NAMES, frame_id)
+    def __init__(self, frame_id: str = '', joints: WheelJoints = DEFAULT_JOINTS) -> None:
+        """Precompute the joint names (``joints.names``) and the frame."""
+        self._encode = cdr.JointStateEncoder(joints.names, frame_id)
 
     def __call__(self, stamp_ns: int, x: Sequence[float],
                  position: Optional[Sequence[float]] = None) -> bytes:
@@ -222,9 +224,9 @@ class StateEncoder:
 class SetpointEncoder:
     """Serialise set-point JointStates (velocity only) for ``Publisher.publish(bytes)``."""
 
-    def __init__(self, frame_id: str = '') -> None:
-        """Precompute the joint names and the frame."""
-        self._encode = cdr.JointStateEncoder(JOINT_NAMES, frame_id)
+    def __init__(self, frame_id: str = '', joints: WheelJoints = DEFAULT_JOINTS) -> None:
+        """Precompute the joint names (``joints.names``) and the frame."""
+        self._encode = cdr.JointStateEncoder(joints.names, frame_id)
 
     def __call__(self, stamp_ns: int, r: Sequence[float]) -> bytes:
         """
@@ -282,37 +284,41 @@ def encode_clock(stamp_ns: int) -> bytes:
     return cdr.encode_clock(int(stamp_ns))
 
 
-def _check_names(names: Sequence[str], name: str) -> None:
-    """Check that the joint names, when given, are the two wheels in order."""
-    if len(names) and tuple(names) != JOINT_NAMES:
-        raise ShapeError(f'{name} joint names must be {list(JOINT_NAMES)}, '
-                         f'got {list(names)}')
+def _wheels(names: Sequence[str], values: Sequence[float], joints: WheelJoints, name: str,
+            field: str) -> Sequence[float]:
+    """Return the ``[right, left]`` entries of one array of a JointState, matched by name."""
+    return joints.select(values, joints.indices(names, name), len(names), f'{name}.{field}')
 
 
 def _state(names: Sequence[str], velocity: Sequence[float], effort: Sequence[float],
            name: str, rate_limit: Optional[float],
-           torque_limit: Optional[float]) -> np.ndarray:
-    """Check names and arrays of a state JointState and return ``x``."""
-    _check_names(names, name)
+           torque_limit: Optional[float], joints: WheelJoints) -> np.ndarray:
+    """Pick the wheels by name, check the arrays of a state JointState and return ``x``."""
+    velocity = _wheels(names, velocity, joints, name, 'velocity')
+    effort = _wheels(names, effort, joints, name, 'effort')
     return np.concatenate((_finite_vector(velocity, f'{name}.velocity', 2, rate_limit),
                            _finite_vector(effort, f'{name}.effort', 2, torque_limit)))
 
 
 def state_from_joint_state(msg: JointState, name: str = 'joint_states',
                            rate_limit: Optional[float] = None,
-                           torque_limit: Optional[float] = None) -> Tuple[int, np.ndarray]:
+                           torque_limit: Optional[float] = None,
+                           joints: WheelJoints = DEFAULT_JOINTS) -> Tuple[int, np.ndarray]:
     """
     Read a measured (or true, or estimated) state from a JointState.
 
     Parameters
     ----------
     msg : sensor_msgs.msg.JointState
-        Two wheel joints; velocity and effort of length 2.
+        The wheel joints found by name in any order among others (velocity and effort with
+        one entry per name), or no names and velocity and effort of length 2.
     name : str
         Topic name used in error messages.
     rate_limit, torque_limit : float, optional
         Largest plausible magnitude of a wheel rate (rad/s) and of a torque (N m); larger
         values are rejected as absurd.
+    joints : WheelJoints
+        The wheel joint names (default ``right_wheel_joint``, ``left_wheel_joint``).
 
     Returns
     -------
@@ -331,13 +337,14 @@ def state_from_joint_state(msg: JointState, name: str = 'joint_states',
         If a value exceeds its limit.
 
     """
-    x = _state(msg.name, msg.velocity, msg.effort, name, rate_limit, torque_limit)
+    x = _state(msg.name, msg.velocity, msg.effort, name, rate_limit, torque_limit, joints)
     return ns_from_stamp(msg.header.stamp), x
 
 
 def state_from_cdr(data: bytes, name: str = 'joint_states',
                    rate_limit: Optional[float] = None,
-                   torque_limit: Optional[float] = None) -> Tuple[int, np.ndarray]:
+                   torque_limit: Optional[float] = None,
+                   joints: WheelJoints = DEFAULT_JOINTS) -> Tuple[int, np.ndarray]:
     """
     Read a state from the serialised bytes of a JointState (a raw subscription's message).
 
@@ -352,6 +359,8 @@ def state_from_cdr(data: bytes, name: str = 'joint_states',
     name : str
         Topic name used in error messages.
     rate_limit, torque_limit : float, optional
+        As :func:`state_from_joint_state`.
+    joints : WheelJoints
         As :func:`state_from_joint_state`.
 
     Returns
@@ -373,8 +382,9 @@ def state_from_cdr(data: bytes, name: str = 'joint_states',
         fields = cdr.read_joint_state(data)
     except cdr.UnsupportedEncoding:
         return state_from_joint_state(_deserialize(data, JointState, name), name, rate_limit,
-                                      torque_limit)
-    x = _state(fields.names, fields.velocity, fields.effort, name, rate_limit, torque_limit)
+                                      torque_limit, joints)
+    x = _state(fields.names, fields.velocity, fields.effort, name, rate_limit, torque_limit,
+               joints)
     return fields.stamp_ns, x
 
 
@@ -388,7 +398,8 @@ def _deserialize(data: bytes, message_type: Any, name: str) -> Any:
 
 
 def setpoint_from_joint_state(msg: JointState, name: str = 'reference',
-                              rate_limit: Optional[float] = None) -> Tuple[int, np.ndarray]:
+                              rate_limit: Optional[float] = None,
+                              joints: WheelJoints = DEFAULT_JOINTS) -> Tuple[int, np.ndarray]:
     """
     Read a wheel-rate set-point from a JointState (velocity field).
 
@@ -400,6 +411,9 @@ def setpoint_from_joint_state(msg: JointState, name: str = 'reference',
         Topic name used in error messages.
     rate_limit : float, optional
         Largest plausible set-point magnitude in rad/s.
+    joints : WheelJoints
+        The wheel joint names, found by name among others (velocity with one entry per
+        name), or a message without names read by position.
 
     Returns
     -------
@@ -414,13 +428,14 @@ def setpoint_from_joint_state(msg: JointState, name: str = 'reference',
         As :func:`state_from_joint_state`.
 
     """
-    _check_names(msg.name, name)
-    r = _finite_vector(msg.velocity, f'{name}.velocity', 2, rate_limit)
+    velocity = _wheels(msg.name, msg.velocity, joints, name, 'velocity')
+    r = _finite_vector(velocity, f'{name}.velocity', 2, rate_limit)
     return ns_from_stamp(msg.header.stamp), r
 
 
 def setpoint_from_cdr(data: bytes, name: str = 'reference',
-                      rate_limit: Optional[float] = None) -> Tuple[int, np.ndarray]:
+                      rate_limit: Optional[float] = None,
+                      joints: WheelJoints = DEFAULT_JOINTS) -> Tuple[int, np.ndarray]:
     """
     Read a set-point from the serialised bytes of a JointState (a raw subscription's message).
 
@@ -431,6 +446,8 @@ def setpoint_from_cdr(data: bytes, name: str = 'reference',
     name : str
         Topic name used in error messages.
     rate_limit : float, optional
+        As :func:`setpoint_from_joint_state`.
+    joints : WheelJoints
         As :func:`setpoint_from_joint_state`.
 
     Returns
@@ -449,9 +466,10 @@ def setpoint_from_cdr(data: bytes, name: str = 'reference',
     try:
         fields = cdr.read_joint_state(data)
     except cdr.UnsupportedEncoding:
-        return setpoint_from_joint_state(_deserialize(data, JointState, name), name, rate_limit)
-    _check_names(fields.names, name)
-    return fields.stamp_ns, _finite_vector(fields.velocity, f'{name}.velocity', 2, rate_limit)
+        return setpoint_from_joint_state(_deserialize(data, JointState, name), name, rate_limit,
+                                         joints)
+    velocity = _wheels(fields.names, fields.velocity, joints, name, 'velocity')
+    return fields.stamp_ns, _finite_vector(velocity, f'{name}.velocity', 2, rate_limit)
 
 
 def array_message(values: Iterable[float]) -> Float64MultiArray:

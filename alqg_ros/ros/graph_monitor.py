@@ -15,6 +15,7 @@ from alqg_ros.core.errors import AlqgError, ShapeError
 from alqg_ros.core.run_record import RunRecord, RunRecordBuilder
 from alqg_ros.core.timebase import step_from_stamp_ns, step_time
 from alqg_ros.ros import conversions
+from alqg_ros.ros.joint_names import DEFAULT_JOINTS, WheelJoints
 from alqg_ros.ros.qos import qos, topic
 import numpy as np
 from rclpy.node import Node
@@ -30,15 +31,19 @@ class GraphMonitor(Node):
         Control period in s.
     node_name : str
         Node name (default ``alqg_monitor``).
+    joints : WheelJoints
+        The wheel joint names of the plant's, controller's and reference's messages.
     **kwargs
         Passed to :class:`rclpy.node.Node`.
 
     """
 
-    def __init__(self, dt: float, node_name: str = 'alqg_monitor', **kwargs: Any) -> None:
+    def __init__(self, dt: float, node_name: str = 'alqg_monitor',
+                 joints: WheelJoints = DEFAULT_JOINTS, **kwargs: Any) -> None:
         """Create the subscriptions."""
         super().__init__(node_name, **kwargs)
         self._dt = float(dt)
+        self._joints = joints
         self.series: Dict[str, Dict[int, np.ndarray]] = {
             name: {} for name in ('y', 'x_true', 'x_hat', 'r', 'u', 'theta_hat', 'theta_true')}
         self._pending = {'estimate': [], 'u': [], 'theta_hat': [], 'truth': [],
@@ -75,7 +80,7 @@ class GraphMonitor(Node):
     def _stamped(self, name: str, data: bytes) -> Optional[int]:
         """Store a state-like message (serialised JointState) under its step."""
         try:
-            stamp, x = conversions.state_from_cdr(data, name)
+            stamp, x = conversions.state_from_cdr(data, name, joints=self._joints)
         except AlqgError:
             self.rejected += 1
             return None
@@ -104,7 +109,7 @@ class GraphMonitor(Node):
     def _on_reference(self, data: bytes) -> None:
         """Store a set-point (serialised JointState) under its step."""
         try:
-            stamp, r = conversions.setpoint_from_cdr(data)
+            stamp, r = conversions.setpoint_from_cdr(data, joints=self._joints)
         except AlqgError:
             self.rejected += 1
             return

@@ -26,11 +26,13 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 from alqg_ros.core.errors import ParameterError
 from alqg_ros.core.model import DEFAULT_CONSTANTS, NOMINAL_THETA, RobotConstants
+from alqg_ros.ros.joint_names import (DEFAULT_LEFT_WHEEL_NAMES, DEFAULT_RIGHT_WHEEL_NAMES,
+                                      WheelJoints)
 import numpy as np
 
 
 #: Parameter kinds and the Python types a value of that kind may have.
-KINDS = ('double', 'double_array', 'integer', 'string', 'bool')
+KINDS = ('double', 'double_array', 'integer', 'string', 'string_array', 'bool')
 
 #: The paper's 'adapted' experiment (section 2.3): model k_f = 0.1, k_bw = 2 pi.
 ADAPTED_THETA0 = (0.1, 2.0 * math.pi, 2.0 * math.pi)
@@ -88,7 +90,8 @@ class ParamSpec:
         if self.choices:
             return 'one of ' + ', '.join(self.choices)
         text = {'double': 'a double', 'double_array': 'a list of doubles',
-                'integer': 'an integer', 'string': 'a string', 'bool': 'true or false'}[
+                'integer': 'an integer', 'string': 'a string',
+                'string_array': 'a list of non-empty strings', 'bool': 'true or false'}[
                     self.kind]
         if self.length is not None:
             text += f' of length {self.length}'
@@ -120,6 +123,12 @@ def check_value(spec: ParamSpec, value: Any) -> Optional[str]:
     found = f'got {value!r} ({type(value).__name__})'
     if spec.kind == 'bool':
         return None if isinstance(value, bool) else f'expected true or false, {found}'
+    if spec.kind == 'string_array':
+        if isinstance(value, str) or not all(isinstance(v, str) and v for v in _items(value)):
+            return f'expected {spec.range_text()}, {found}'
+        if spec.length is not None and len(list(value)) != spec.length:
+            return f'expected {spec.range_text()}, got {len(list(value))} values'
+        return None
     if spec.kind == 'string':
         if not isinstance(value, str):
             return f'expected {spec.range_text()}, {found}'
@@ -156,6 +165,49 @@ def check_value(spec: ParamSpec, value: Any) -> Optional[str]:
         if below or above:
             return f'expected {spec.range_text()}, {found}'
     return None
+
+
+def _items(value: Any) -> List[Any]:
+    """Return the entries of an array value, or a list that fails the entry checks."""
+    try:
+        return list(value)
+    except TypeError:
+        return [None]
+
+
+def _joint_specs() -> List[ParamSpec]:
+    """Return the wheel joint names, as diff_drive_controller names them (every node)."""
+    return [
+        ParamSpec('right_wheel_names', 'string_array', list(DEFAULT_RIGHT_WHEEL_NAMES),
+                  'joint name of the right wheel in JointState messages (one: the model has '
+                  'one motor per side); read by name in any order, other joints ignored',
+                  length=1),
+        ParamSpec('left_wheel_names', 'string_array', list(DEFAULT_LEFT_WHEEL_NAMES),
+                  'joint name of the left wheel in JointState messages', length=1),
+    ]
+
+
+def wheel_joints(values: Mapping[str, Any]) -> WheelJoints:
+    """
+    Build the wheel joint names from ``right_wheel_names`` / ``left_wheel_names``.
+
+    Parameters
+    ----------
+    values : mapping
+        Parameter values of any node.
+
+    Returns
+    -------
+    WheelJoints
+        The names.
+
+    Raises
+    ------
+    ParameterError
+        If both sides name the same joint.
+
+    """
+    return WheelJoints(list(values['right_wheel_names']), list(values['left_wheel_names']))
 
 
 def _robot_specs() -> List[ParamSpec]:
@@ -349,7 +401,7 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               0.0, 3600.0, low_open=True),
     ParamSpec('exit_when_done', 'bool', True,
               'whether the plant process exits after the last step (duration > 0)'),
-] + _robot_specs() + _plant_kind_specs())
+] + _robot_specs() + _joint_specs() + _plant_kind_specs())
 
 #: Parameters of the controller node.
 CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
@@ -420,7 +472,7 @@ CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     ParamSpec('max_torque', 'double', 1e4,
               'measured torques larger than this (N m) are rejected as absurd', 0.0, 1e12,
               low_open=True, dynamic=True),
-] + _robot_specs())
+] + _robot_specs() + _joint_specs())
 
 #: Parameters of the reference node.
 REFERENCE_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
@@ -445,7 +497,7 @@ REFERENCE_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               0.0, 1e6, low_open=True, dynamic=True),
     ParamSpec('max_angular', 'double', 50.0, 'largest accepted cmd_vel angular.z in rad/s',
               0.0, 1e6, low_open=True, dynamic=True),
-] + _robot_specs())
+] + _robot_specs() + _joint_specs())
 
 #: Node name -> its parameter table.
 NODE_PARAMETERS: Dict[str, Tuple[ParamSpec, ...]] = {
@@ -572,6 +624,7 @@ def declare_node_parameters(node: Any, specs: Sequence[ParamSpec],
              'double_array': ParameterType.PARAMETER_DOUBLE_ARRAY,
              'integer': ParameterType.PARAMETER_INTEGER,
              'string': ParameterType.PARAMETER_STRING,
+             'string_array': ParameterType.PARAMETER_STRING_ARRAY,
              'bool': ParameterType.PARAMETER_BOOL}
     table = spec_map(specs)
     values = {}
@@ -597,6 +650,8 @@ def declare_node_parameters(node: Any, specs: Sequence[ParamSpec],
             raise refused from error
         if spec.kind == 'double_array':
             value = [float(v) for v in value]
+        elif spec.kind == 'string_array':
+            value = list(value)
         reason = check_value(spec, value)
         if reason is not None:
             refused = ParameterError(f'node {node.get_fully_qualified_name()!r}: parameter '
@@ -614,6 +669,8 @@ def declare_node_parameters(node: Any, specs: Sequence[ParamSpec],
             value = parameter.value
             if spec.kind == 'double_array' and value is not None:
                 value = [float(v) for v in value]
+            elif spec.kind == 'string_array' and value is not None:
+                value = list(value)
             reason = check_value(spec, value)
             if reason is not None:
                 return SetParametersResult(successful=False,

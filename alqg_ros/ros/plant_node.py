@@ -58,7 +58,8 @@ from alqg_ros.ros import conversions
 from alqg_ros.ros.node_common import (publish_if_subscribed, run_node, subscriber_nodes,
                                       ThrottledLog)
 from alqg_ros.ros.odometry_conversions import Odometry, odometry_message
-from alqg_ros.ros.parameters import declare_node_parameters, plant_config, PLANT_PARAMETERS
+from alqg_ros.ros.parameters import (declare_node_parameters, plant_config, PLANT_PARAMETERS,
+                                     wheel_joints)
 from alqg_ros.ros.plant_status import plant_status_level
 from alqg_ros.ros.qos import qos, topic
 import numpy as np
@@ -91,6 +92,7 @@ class PlantNode(Node):
         self._values = declare_node_parameters(self, PLANT_PARAMETERS,
                                                self._on_parameters)
         values = self._values
+        self._joints = wheel_joints(values)
         try:
             self._plant = make_plant(plant_config(values))
         except AlqgError as error:
@@ -124,8 +126,8 @@ class PlantNode(Node):
             conversions.Float64MultiArray, topic('command'), self._on_command, qos('command'),
             raw=True)
 
-        self._encode_truth = conversions.StateEncoder()
-        self._encode_joints = conversions.StateEncoder()
+        self._encode_truth = conversions.StateEncoder(joints=self._joints)
+        self._encode_joints = conversions.StateEncoder(joints=self._joints)
         self._angles = np.zeros(2)
         self._started = False
         self._done = False

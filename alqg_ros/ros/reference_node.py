@@ -46,7 +46,7 @@ from alqg_ros.core.timebase import step_from_stamp_ns, step_stamp_ns
 from alqg_ros.ros import conversions
 from alqg_ros.ros.node_common import run_node, ThrottledLog
 from alqg_ros.ros.parameters import (declare_node_parameters, REFERENCE_PARAMETERS,
-                                     robot_constants, square_wave)
+                                     robot_constants, square_wave, wheel_joints)
 from alqg_ros.ros.qos import clock_qos, data_qos, qos, topic
 import numpy as np
 from rclpy.clock import Clock, ClockType
@@ -95,7 +95,7 @@ class ReferenceNode(Node):
                 incompatible_qos=self._on_best_effort_publisher))
         self.create_subscription(conversions.TwistStamped, topic('cmd_vel'), self._on_cmd_vel,
                                  qos('cmd_vel'))
-        self._encode = conversions.SetpointEncoder()
+        self._encode = conversions.SetpointEncoder(joints=wheel_joints(self._values))
         self._lookahead = int(self._values['lookahead'])
         self._last_clock: Optional[int] = None
         self._published = -1  # the last step whose set-point was sent
