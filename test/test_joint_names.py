@@ -7,6 +7,7 @@ from alqg_ros.core.errors import ParameterError, ShapeError
 from alqg_ros.core.plant import Plant, PlantConfig
 from alqg_ros.core.reference import SquareWave
 from alqg_ros.core.timebase import step_stamp_ns
+from alqg_ros.experiments.outputs import read_series_npz
 from alqg_ros.ros import conversions
 from alqg_ros.ros.controller_node import ControllerNode
 from alqg_ros.ros.joint_names import WheelJoints
@@ -17,6 +18,8 @@ import pytest
 import rclpy.node
 from rclpy.serialization import serialize_message
 from ros_helpers import overrides, ros_graph
+from test_cli_run import _alqg, _assert_equal, _offline
+import yaml
 
 
 DT = 0.001
@@ -152,3 +155,13 @@ def test_the_plant_publishes_the_configured_names():
         assert list(received[0].name) == ['wheel_r', 'wheel_l']
         x = conversions.state_from_joint_state(received[0], joints=ROBOT)[1]
         assert math.isclose(x[0], 2.1) and math.isclose(x[1], 1.5)
+
+
+def test_alqg_run_with_robot_joint_names_equals_offline(tmp_path):
+    names = tmp_path / 'names.yaml'
+    names.write_text(yaml.safe_dump({'/**': {'ros__parameters': NAMES}}))
+    result = _alqg('--scenario', 'known', '--duration', '0.05', '--in-process',
+                   '--params-file', str(names), '--out', str(tmp_path / 'out'), '--no-plots')
+    assert result.returncode == 0, result.stderr[-3000:]
+    _assert_equal(read_series_npz(tmp_path / 'out' / 'known' / 'series.npz'),
+                  _offline('known', 0.05))

@@ -194,7 +194,7 @@ def wheel_joints(values: Mapping[str, Any]) -> WheelJoints:
     Parameters
     ----------
     values : mapping
-        Parameter values of any node.
+        Parameter values of any node (the defaults where they lack the two names).
 
     Returns
     -------
@@ -207,7 +207,8 @@ def wheel_joints(values: Mapping[str, Any]) -> WheelJoints:
         If both sides name the same joint.
 
     """
-    return WheelJoints(list(values['right_wheel_names']), list(values['left_wheel_names']))
+    return WheelJoints(list(values.get('right_wheel_names', DEFAULT_RIGHT_WHEEL_NAMES)),
+                       list(values.get('left_wheel_names', DEFAULT_LEFT_WHEEL_NAMES)))
 
 
 def _robot_specs() -> List[ParamSpec]:
