@@ -6,6 +6,7 @@ import re
 
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
+import numpy as np
 from test_bag_reader import offline_record, write_graph_bag
 
 
@@ -42,6 +43,15 @@ def test_layout_paths_resolve_in_a_recorded_bag(tmp_path):
     inputs = json.loads(re.search(r'inputs = (\[[^\]]*\])', script).group(1))
     assert set(inputs) <= set(first)
     assert f'output = "{SCRIPT_TOPIC}"' in script
+    # the odometry topics (issue 10) come from the plant node, not from this offline bag
+    from alqg_ros.ros.odometry_conversions import odometry_message
+    odometry = odometry_message(0, np.zeros(3), np.zeros(2))
+    first.setdefault('/alqg/odom', odometry)
+    first.setdefault('/alqg/ground_truth/odom', odometry)
+    path = panels['Plot!path']
+    assert path['xAxisVal'] == 'custom'
+    x_topic, _, x_field = path['xAxisPath']['value'].partition('.')
+    assert isinstance(resolve(first[x_topic], x_field), float)
     count = 0
     for panel in panels.values():
         for series in panel.get('paths', []):

@@ -57,3 +57,25 @@ def test_lockstep_graph_on_mujoco_equals_offline_and_publishes_odometry():
     assert np.allclose(pose_from_odometry(last)[:3], expected[stamp_k], atol=1e-12)
     true_x = pose_from_odometry(truth[-1])[0]
     assert true_x > 0.01 and abs(true_x - expected[stamp_k][0]) < 0.02 * true_x
+
+
+def test_report_of_a_physics_bag_draws_the_path_from_both_odometry_topics(tmp_path):
+    import importlib
+    from pathlib import Path
+    import sys
+
+    from alqg_ros.bag.odometry_reader import read_odometry
+    from alqg_ros.cli.report import write_report
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / 'benchmarks'))
+    run_graph = importlib.import_module('bench_recorder').run_graph
+    scenario = dataclasses.replace(load_scenario('physics_known'), duration=0.2)
+    result = run_graph(scenario, 'inprocess', str(tmp_path), bag_name='physics')
+    odometry = read_odometry(result['bag'])
+    assert odometry is not None and len(odometry['t']) == scenario.n_steps // 10
+    assert np.all(np.diff(odometry['t']) > 0)
+    assert odometry['truth'][-1, 0] > 0.01  # the robot drove forward
+    assert np.allclose(odometry['odom'][:, :2], odometry['truth'][:, :2], atol=2e-3)
+    report = write_report([result['bag']], str(tmp_path / 'report'))
+    name = next(iter(report['metrics']))
+    assert (Path(report['out_dir']) / name / 'path.png').stat().st_size > 1000

@@ -29,6 +29,7 @@ from pathlib import Path
 import sys
 from typing import Dict, List, Mapping, Optional, Sequence
 
+from alqg_ros.cli.compare_plant import with_plant_kind, write_plant_comparison
 from alqg_ros.core.adapters import adapter_kinds, AdapterConfig, make_adapter
 from alqg_ros.core.errors import AlqgError, ParameterError
 from alqg_ros.core.metrics import compute_metrics
@@ -372,6 +373,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--out', default='out/compare', metavar='DIR',
                         help='output directory (default: out/compare)')
     parser.add_argument('--no-plots', action='store_true', help='skip the PNG figures')
+    parser.add_argument('--plant', default=None, metavar='KIND',
+                        help='run every experiment on this plant kind (model or mujoco); with '
+                             'mujoco also write plant_comparison.md: each run against the same '
+                             'configuration on the model plant (alqg_ros/cli/compare_plant.py)')
 
 
 def _parse_adapters(text: str) -> List[str]:
@@ -410,8 +415,14 @@ def run(args: argparse.Namespace) -> int:
         if selection == 'every':
             selection = ','.join(scenario_names())
         scenarios = resolve_scenarios(selection)
+        if args.plant is not None:
+            scenarios = [with_plant_kind(s, args.plant) for s in scenarios]
         duplicates = same_runs(scenarios)
         scenarios = [s for s in scenarios if s.name not in duplicates]
+        out = Path(args.out)
+        if args.plant is not None and args.plant != 'model':
+            out.mkdir(parents=True, exist_ok=True)
+            write_plant_comparison(scenarios, adapters, args.plant, out)
         result = compare(scenarios, adapters, keep_records=not args.no_plots)
     except AlqgError as error:
         print(f'alqg compare: {error}', file=sys.stderr)

@@ -6,7 +6,9 @@ Each bag is read back into a :class:`alqg_ros.core.run_record.RunRecord`
 :func:`alqg_ros.experiments.outputs.write_outputs`, the code path of ``alqg sim``: the same
 per-scenario series, figures and ``metrics.json`` / ``metrics.md``; with several bags the
 metrics table has one row per bag, side by side (the comparison table), and ``report.json``
-lists which bag gave which row. A bag that lacks a needed topic is refused with a message
+lists which bag gave which row. A bag with ``alqg/odom`` and ``alqg/ground_truth/odom``
+also gets ``<scenario>/path.png``: both paths in the plane and the slip
+(:mod:`alqg_ros.experiments.path_plot`). A bag that lacks a needed topic is refused with a message
 naming the missing topics; a bag without summary (recorder killed) is refused with a pointer
 to ``--recover``.
 """
@@ -66,14 +68,32 @@ def write_report(bag_dirs: Sequence[str], out_dir: str, namespace: str = '/alqg'
             recover(bag)
         bags.append(bag)
     records, names = read_run_records(bags, namespace=namespace)
+    paths = _path_figures(bags, names, namespace) if plots else {}
     title = 'Metrics from bags (alqg report)' if len(bags) > 1 else (
         f'Metrics from bag {os.path.basename(os.path.normpath(bags[0]))} (alqg report)')
     summary = write_outputs(records, out_dir, plots=plots, title=title)
+    for name, draw in paths.items():
+        draw(summary.out_dir)
     provenance = {name: os.path.abspath(bag) for name, bag in zip(names, bags)}
     write_json({'bags': provenance, 'metrics': summary.metrics},
                os.path.join(str(summary.out_dir), 'report.json'))
     return {'metrics': summary.metrics, 'bags': provenance, 'table': summary.table,
             'out_dir': str(summary.out_dir)}
+
+
+def _path_figures(bags: Sequence[str], names: Sequence[str], namespace: str) -> Dict[str, object]:
+    """Return, per bag with odometry, a function that draws its path figure (issue 10)."""
+    from alqg_ros.bag.odometry_reader import read_odometry
+    from alqg_ros.experiments.path_plot import PATH_PNG, plot_path
+    from alqg_ros.experiments.paths import scenario_dir
+
+    out: Dict[str, object] = {}
+    for bag, name in zip(bags, names):
+        odometry = read_odometry(bag, namespace=namespace)
+        if odometry is not None:
+            out[name] = (lambda root, o=odometry, n=name: plot_path(
+                o, scenario_dir(root, n) / PATH_PNG, f'{n}: path and slip'))
+    return out
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

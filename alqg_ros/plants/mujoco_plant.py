@@ -58,6 +58,7 @@ class MujocoPlant:
             raise ParameterError('the mujoco plant simulates a stable motor: '
                                  'constants.bandwidth_sign must be -1.0 (eq. 1.9)')
         self._mujoco = mujoco
+        self._bad_qacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
         self._config = config
         options = config.options_dict
         self._options = options
@@ -204,8 +205,14 @@ class MujocoPlant:
             self._tau = self._tau + (self._process_std[2:] * math.sqrt(dt)
                                      * self._process_rng.standard_normal(2))
         state = self.true_state
-        if not (math.isfinite(float(state.sum())) and math.isfinite(float(data.qpos.sum()))):
-            raise ParameterError(f'the MuJoCo simulation diverged at step {self._k}')
+        if (data.warning[self._bad_qacc].number > 0
+                or not (math.isfinite(float(state.sum()))
+                        and math.isfinite(float(data.qpos.sum())))):
+            # MuJoCo resets its state when accelerations blow up: the run cannot go on
+            raise ParameterError(
+                f'the MuJoCo simulation diverged at step {self._k} (t = {t0:g} s): '
+                'accelerations beyond what the solver accepts, usually wheels slipping '
+                'under commands far above the traction limit (docs/physics.md)')
         slip = self.slip()
         slip = max(abs(float(slip[0])), abs(float(slip[1])))
         if slip > self.max_slip:
