@@ -73,7 +73,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     costs = step_costs('physics_adapted', 3.0)
     for key, values in costs.items():
         print(f'plant.step per 1 ms period, {key:7s}: p50 {np.percentile(values, 50) * 1e6:7.1f} '
-              f'us, p99 {np.percentile(values, 99) * 1e6:7.1f} us ({values.size} periods)')
+              f'us, p99 {np.percentile(values, 99) * 1e6:7.1f} us, mean '
+              f'{values.mean() * 1e6:7.1f} us ({values.size} periods)')
     ratio = np.percentile(costs['physics'], 50) / np.percentile(costs['model'], 50)
     print(f'MuJoCo / model plant p50 ratio: {ratio:.1f}')
     if args.skip_graph:
