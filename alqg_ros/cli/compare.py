@@ -415,14 +415,15 @@ def run(args: argparse.Namespace) -> int:
         if selection == 'every':
             selection = ','.join(scenario_names())
         scenarios = resolve_scenarios(selection)
-        if args.plant is not None:
-            scenarios = [with_plant_kind(s, args.plant) for s in scenarios]
+        plant = getattr(args, 'plant', None)
+        if plant is not None:
+            scenarios = [with_plant_kind(s, plant) for s in scenarios]
         duplicates = same_runs(scenarios)
         scenarios = [s for s in scenarios if s.name not in duplicates]
         out = Path(args.out)
-        if args.plant is not None and args.plant != 'model':
+        if plant is not None and plant != 'model':
             out.mkdir(parents=True, exist_ok=True)
-            write_plant_comparison(scenarios, adapters, args.plant, out)
+            write_plant_comparison(scenarios, adapters, plant, out)
         result = compare(scenarios, adapters, keep_records=not args.no_plots)
     except AlqgError as error:
         print(f'alqg compare: {error}', file=sys.stderr)
