@@ -29,7 +29,9 @@ avoid the GIL entirely but costs a copy and a wake-up of another process per sam
 machine whose two cores already run plant, controller and reference.
 
 Reset and :meth:`set_adapter` take the worker's lock (they may wait for one design); they are
-rare (a new run, a parameter change), never per step.
+rare (a new run, a parameter change), never per step. A Riccati failure keeps the last design
+(``design_failures``, reported once as ``riccati_failed``); any other error of the worker is
+counted (``design_errors``, ``last_design_error``) and the worker goes on with the next samples.
 """
 
 from collections import deque
@@ -111,6 +113,13 @@ class RealtimeController(ControllerPaths):
                 f'design_delay must be 0 with the realtime controller (its delay is the '
                 f'design time), got {self.config.design_delay}')
         self.design_hook = design_hook
+        # the cold design of theta0 now, not at the first measurement (1-3 ms here, longer
+        # than a period): the first reset uses it when nothing changed the path meanwhile
+        self._prepared: Optional[ControllerDesign] = None
+        try:
+            self._prepared = self.design_path.reset()
+        except RiccatiError:
+            pass  # reset raises it again, as the per-step controller's does
         self._latest: Optional[Tuple[np.ndarray, np.ndarray, np.ndarray]] = None
         self._samples: Deque[Sample] = deque()
         self._wake = threading.Condition(threading.Lock())
@@ -123,6 +132,8 @@ class RealtimeController(ControllerPaths):
         self.designs = 0
         self.design_fallbacks = 0
         self.design_failures = 0
+        self.design_errors = 0
+        self.last_design_error: Optional[str] = None
         self._reported = (0, 0)
 
     # ---------------------------------------------------------------------------------------
@@ -157,6 +168,7 @@ class RealtimeController(ControllerPaths):
         with self._lock:
             self.design_path.set_adapter(config)
             self.config = self.design_path.config
+            self._prepared = None
 
     # ---------------------------------------------------------------------------------------
     def reset(self, y0: Optional[np.ndarray] = None) -> None:
@@ -183,7 +195,8 @@ class RealtimeController(ControllerPaths):
             with self._wake:
                 self._generation += 1
                 self._samples.clear()
-            design = self.design_path.reset()
+            prepared, self._prepared = self._prepared, None
+            design = prepared if prepared is not None else self.design_path.reset()
             self._design = design
             self._model_key = design.theta.tolist()
             self._latest = None
@@ -193,8 +206,8 @@ class RealtimeController(ControllerPaths):
                                             daemon=True)
             self._thread.start()
 
-    def step(self, y: np.ndarray, r: np.ndarray,
-             theta_true: Optional[np.ndarray] = None) -> ControllerStep:
+    def step(self, y: np.ndarray, r: np.ndarray, theta_true: Optional[np.ndarray] = None,
+             notify: bool = True) -> ControllerStep:
         """
         Run the fast path of one step with the newest design; queue the sample for the worker.
 
@@ -206,6 +219,10 @@ class RealtimeController(ControllerPaths):
             Wheel-rate set-points at ``t_k`` in rad/s.
         theta_true : numpy.ndarray, shape (3,), optional
             True parameters; only the oracle adapter uses them.
+        notify : bool
+            Wake the worker now (default). False queues the sample only: the caller sends
+            the command first and then calls :meth:`notify_worker`, so that the worker does
+            not take the GIL between the command and its publication.
 
         Returns
         -------
@@ -239,8 +256,14 @@ class RealtimeController(ControllerPaths):
         with self._wake:
             self._samples.append(sample)
             self._idle.clear()
-            self._wake.notify()
+            if notify:
+                self._wake.notify()
         return result
+
+    def notify_worker(self) -> None:
+        """Wake the worker for the samples queued by ``step(..., notify=False)``."""
+        with self._wake:
+            self._wake.notify()
 
     def wait_idle(self, timeout: Optional[float] = None) -> bool:
         """
@@ -281,7 +304,11 @@ class RealtimeController(ControllerPaths):
                 batch = list(self._samples)
                 self._samples.clear()
                 generation = self._generation
-            self._adapt_and_design(batch, generation)
+            try:
+                self._adapt_and_design(batch, generation)
+            except Exception as error:  # the worker must outlive anything a sample brings
+                self.design_errors += 1
+                self.last_design_error = f'{type(error).__name__}: {error}'
 
     def _adapt_and_design(self, batch: list, generation: int) -> None:
         """Adapt on ``batch`` in order, design for the new estimates and hand the design over."""
