@@ -50,6 +50,10 @@
     # [plant] publish the plant status on /diagnostics every this many steps; an integer in [1,
     # 1000000000]
     diagnostics_period: 100
+    # [plant] wall-clock s a step waits for its command before the plant publishes its
+    # measurement again (then at once when a controller matches, and every period), so that a
+    # (re)started controller takes over; 0 never re-publishes; a double in [0.0, 3600.0]
+    measurement_resend_period: 0.5
     # [plant] sim s after a rejected or missed command during which /diagnostics stays WARN
     # (counters stay cumulative; the level returns to OK after it); a double in [0.0, 10000000.0]
     diagnostics_window: 1.0

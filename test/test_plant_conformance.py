@@ -5,6 +5,7 @@ Diagnostics that recover, latency statistics in fixed memory, the realtime start
 runs without commands, the pending measurement.
 """
 
+from alqg_ros.core.timebase import step_stamp_ns
 from alqg_ros.ros import conversions
 from alqg_ros.ros.plant_node import PlantNode
 from alqg_ros.ros.qos import qos, topic
@@ -44,6 +45,14 @@ def graph():
         yield g
 
 
+def _started(graph, values):
+    """Add a fake controller and a plant with ``values``; spin until step 0 arrived."""
+    fake = graph.add(FakeController(context=graph.context))
+    plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(values)))
+    assert graph.spin_until(lambda: plant.started and len(fake.measurements) == 1)
+    return fake, plant
+
+
 def _answer(graph, fake, plant, count):
     """Answer ``count`` measurements with one good command each (lockstep)."""
     for _ in range(count):
@@ -55,10 +64,8 @@ def _answer(graph, fake, plant, count):
 
 
 def test_plant_diagnostics_return_to_ok_after_a_rejected_command(graph):
-    fake = graph.add(FakeController(context=graph.context))
-    plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
-        {'duration': 0.0, 'diagnostics_period': 1, 'diagnostics_window': 0.005})))
-    assert graph.spin_until(lambda: plant.started and len(fake.measurements) == 1)
+    fake, plant = _started(graph, {'duration': 0.0, 'diagnostics_period': 1,
+                                   'diagnostics_window': 0.005})
     _answer(graph, fake, plant, 3)
     assert graph.spin_until(lambda: len(fake.plant_levels()) >= 3)
     assert fake.plant_levels()[-1] == conversions.LEVEL_OK
@@ -75,10 +82,7 @@ def test_plant_diagnostics_return_to_ok_after_a_rejected_command(graph):
 
 
 def test_plant_latency_statistics_stay_in_fixed_memory(graph):
-    fake = graph.add(FakeController(context=graph.context))
-    plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
-        {'duration': 0.0})))
-    assert graph.spin_until(lambda: plant.started and len(fake.measurements) == 1)
+    fake, plant = _started(graph, {'duration': 0.0})
     size = plant.latency.nbytes
     _answer(graph, fake, plant, 60)
     assert plant.latency.count == 60
@@ -87,3 +91,57 @@ def test_plant_latency_statistics_stay_in_fixed_memory(graph):
     assert summary['n'] == 60
     assert plant.latency.minimum <= summary['p50'] <= summary['p99'] <= plant.latency.maximum
     assert not hasattr(plant, 'latencies')
+
+
+def test_realtime_clock_starts_only_when_the_controller_answered(graph):
+    fake = graph.add(FakeController(context=graph.context))
+    plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
+        {'duration': 0.02, 'mode': 'realtime', 'command_timeout': 0.5})))
+    assert graph.spin_until(lambda: plant.started and len(fake.measurements) >= 1)
+    # matched but silent: 30 executor turns of >= 10 ms are 300 ticks of a running clock
+    graph.spin_for_steps(30)
+    assert plant.plant.k == 0
+    assert plant.counters['commands_late'] + plant.counters['commands_missed'] == 0
+    fake.create_subscription(conversions.JointState, topic('joint_states'),
+                             lambda m: fake.send((0.0, 0.0)), qos('joint_states'))
+    fake.send((0.0, 0.0))
+    assert graph.spin_until(lambda: plant.done, timeout=20.0)
+    assert plant.failed is None
+    assert plant.plant.k == 20
+    assert plant.counters['commands_applied'] >= 1
+
+
+def test_realtime_plant_without_answer_fails_instead_of_running_blind(graph):
+    graph.add(FakeController(context=graph.context))
+    plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
+        {'duration': 2.0, 'mode': 'realtime', 'startup_timeout': 0.5})))
+    assert graph.spin_until(lambda: plant.done, timeout=20.0)
+    assert plant.plant.k == 0
+    assert 'sent no command for step 0' in plant.failed
+
+
+def test_lockstep_run_that_applied_no_command_is_a_failure(graph):
+    graph.add(FakeController(context=graph.context))
+    plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
+        {'duration': 0.003, 'lockstep_timeout': 0.02, 'measurement_resend_period': 0.0})))
+    assert graph.spin_until(lambda: plant.done, timeout=20.0)
+    assert plant.counters['commands_missed'] == 3
+    assert plant.failed.startswith('no command was applied in 3 steps')
+
+
+def test_pending_measurement_is_published_again_for_a_new_controller(graph):
+    first, plant = _started(graph, {'duration': 0.0, 'measurement_resend_period': 0.1,
+                                    'lockstep_timeout': 60.0})
+    _answer(graph, first, plant, 3)
+    graph.executor.remove_node(first)
+    graph.nodes.remove(first)
+    first.destroy_node()
+    waiting = plant.plant.k
+    second = graph.add(FakeController('new_controller', context=graph.context))
+    assert graph.spin_until(lambda: len(second.measurements) >= 1, timeout=20.0)
+    stamp = conversions.ns_from_stamp(second.measurements[0].header.stamp)
+    assert stamp == step_stamp_ns(waiting, 0.001)
+    _answer(graph, second, plant, 2)
+    assert plant.counters['measurements_resent'] >= 1
+    assert plant.counters['commands_missed'] == 0
+    assert plant.counters['commands_applied'] == 5

@@ -242,6 +242,11 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     ParamSpec('diagnostics_period', 'integer', 100,
               'publish the plant status on /diagnostics every this many steps', 1, 10 ** 9,
               dynamic=True),
+    ParamSpec('measurement_resend_period', 'double', 0.5,
+              'wall-clock s a step waits for its command before the plant publishes its '
+              'measurement again (then at once when a controller matches, and every period), '
+              'so that a (re)started controller takes over; 0 never re-publishes', 0.0, 3600.0,
+              dynamic=True),
     ParamSpec('diagnostics_window', 'double', 1.0,
               'sim s after a rejected or missed command during which /diagnostics stays WARN '
               '(counters stay cumulative; the level returns to OK after it)', 0.0, 1e7,

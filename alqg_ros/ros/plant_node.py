@@ -19,8 +19,12 @@ Modes (parameter ``mode``):
 - ``lockstep``: the plant advances only when one command arrives after step ``k`` was
   published; if none arrives within ``lockstep_timeout`` wall-clock seconds, it applies 0 V for
   that step (logged once, counted, reported on ``/diagnostics``) and goes on, so a missing
-  controller never hangs the run and a restarted controller picks up the next step.
-- ``realtime``: a wall-clock timer at ``1/dt``; each tick applies the newest command (held if
+  controller never hangs the run. While a step waits longer than
+  ``measurement_resend_period``, its measurement is published again (at once when a
+  controller matches, and every period), so a restarted controller takes over at the step
+  that waits (:mod:`alqg_ros.ros.measurement_resend`).
+- ``realtime``: the clock starts when the first command (the answer to ``y_0``) arrives; then
+  a wall-clock timer at ``1/dt``; each tick applies the newest command (held if
   none came since the last tick, which counts as late), then publishes the next step. After
   ``command_timeout`` without commands the plant applies 0 V (the watchdog of
   diff_drive_controller's ``cmd_vel_timeout``) until commands return.
@@ -28,6 +32,7 @@ Modes (parameter ``mode``):
 Before step 0 the plant waits (up to ``startup_timeout``) until a controller publishes
 commands and ``expected_subscribers`` readers are matched on ``alqg/joint_states`` (and
 ``expected_truth_subscribers`` on the ground-truth topics), so nothing of step 0 is lost.
+A run in which no command was applied ends as a failure (ERROR, exit status 1).
 
 Wheel angles (JointState.position) integrate the true wheel rates with the trapezoidal rule;
 they are for display and odometry only and never enter the control loop.
@@ -43,6 +48,7 @@ from alqg_ros.core.model import body_twist
 from alqg_ros.core.plant import Plant
 from alqg_ros.core.timebase import period_ns, step_count, step_stamp_ns
 from alqg_ros.ros import conversions
+from alqg_ros.ros.measurement_resend import MeasurementResend
 from alqg_ros.ros.node_common import publish_if_subscribed, run_node, ThrottledLog
 from alqg_ros.ros.parameters import declare_node_parameters, plant_config, PLANT_PARAMETERS
 from alqg_ros.ros.plant_status import plant_status_level
@@ -116,10 +122,14 @@ class PlantNode(Node):
         self._last_command_time: Optional[float] = None
         self._latest_command: Optional[np.ndarray] = None
         self._fresh_command = False    # realtime: a command arrived since the last publish
+        self._clock_running = False    # realtime: the 1/dt timer runs (after the first command)
+        self._pending_measurement = b''   # the bytes of y_k, re-published while k waits
+        self._resend = MeasurementResend(values['measurement_resend_period'])
         self._in_timeout = False
         self.counters: Dict[str, int] = {
             'commands_applied': 0, 'commands_rejected': 0, 'commands_missed': 0,
-            'commands_late': 0, 'commands_stale': 0, 'watchdog_trips': 0}
+            'commands_late': 0, 'commands_stale': 0, 'watchdog_trips': 0,
+            'measurements_resent': 0}
         #: Command latencies (publish of step k -> its command), s: fixed memory, O(1) a step.
         self.latency = LogHistogram()
         self._last_problem_k: Optional[int] = None   # last rejected or missed command
@@ -128,7 +138,7 @@ class PlantNode(Node):
         self.started_at: Optional[float] = None
         self.finished_at: Optional[float] = None
         self._startup_timer = self.create_timer(0.005, self._check_startup, clock=self._steady)
-        self._watchdog_timer = None
+        self._pending_timer = None
         self._step_timer = None
 
     # ----------------------------------------------------------------------------------------
@@ -155,6 +165,8 @@ class PlantNode(Node):
     def _on_parameters(self, changes: Dict[str, Any]) -> Optional[str]:
         """Accept runtime changes of the dynamic parameters (already range-checked)."""
         self._values.update(changes)
+        if 'measurement_resend_period' in changes and hasattr(self, '_resend'):
+            self._resend.period = float(changes['measurement_resend_period'])
         return None
 
     # ----------------------------------------------------------------------------------------
@@ -189,12 +201,9 @@ class PlantNode(Node):
             f'starting {self._mode} run: {self._n_steps or "unlimited"} steps of '
             f'{self._dt * 1e3:g} ms')
         self._publish_step()
-        if self._mode == 'lockstep':
-            self._watchdog_timer = self.create_timer(0.01, self._check_lockstep_timeout,
-                                                     clock=self._steady)
-        else:
-            self._step_timer = self.create_timer(self._dt, self._realtime_tick,
-                                                 clock=self._steady)
+        # lockstep: watchdog and re-publication of y_k; realtime: until the first command
+        # (the clock starts only when a controller answered y_0)
+        self._pending_timer = self.create_timer(0.01, self._check_pending, clock=self._steady)
 
     def _publish_step(self) -> None:
         """Publish step ``k``: measurement, clock, ground truth, body twist (in that order)."""
@@ -203,7 +212,8 @@ class PlantNode(Node):
         stamp = step_stamp_ns(k, self._dt)
         y = plant.measure()
         # the measurement first: the controller starts while the rest goes out
-        self._pub_joints.publish(self._encode_joints(stamp, y, self._angles))
+        self._pending_measurement = self._encode_joints(stamp, y, self._angles)
+        self._pub_joints.publish(self._pending_measurement)
         if k % self._values['clock_period'] == 0:
             self._pub_clock.publish(conversions.encode_clock(stamp))
         x_true = plant.true_state
@@ -214,6 +224,7 @@ class PlantNode(Node):
         if k % self._values['twist_period'] == 0:
             publish_if_subscribed(self._pub_twist, lambda: self._twist(stamp, x_true))
         self._published_at = time.monotonic()
+        self._resend.published(self._published_at)
         self._fresh_command = False
         self._waiting = True
         if k % self._values['diagnostics_period'] == 0:
@@ -248,9 +259,15 @@ class PlantNode(Node):
         """Stop after the last step and report."""
         self._done = True
         self.finished_at = time.monotonic()
-        for timer in (self._watchdog_timer, self._step_timer):
+        for timer in (self._pending_timer, self._step_timer):
             if timer is not None:
                 timer.cancel()
+        if self.counters['commands_applied'] == 0 and self.failed is None:
+            # a run that no controller drove is no result: say so and exit non-zero
+            self._failure = (f'no command was applied in {self._plant.k} steps '
+                             f'({self.counters["commands_missed"]} missed, '
+                             f'{self.counters["commands_rejected"]} rejected)')
+            self.get_logger().error(self._failure)
         self.publish_status()
         latency = self.latency_percentiles()
         self.get_logger().info(
@@ -282,17 +299,52 @@ class PlantNode(Node):
             self.latency.add(now - self._published_at)
             self.counters['commands_applied'] += 1
             self._apply(u)
+        elif not self._clock_running:
+            self._start_realtime_clock(u, now)
         else:
             if not self._fresh_command:
                 self.latency.add(now - self._published_at)
             self._fresh_command = True
             self._latest_command = u
 
-    def _check_lockstep_timeout(self) -> None:
-        """Lockstep watchdog: apply 0 V when no command came within ``command_timeout``."""
+    def _start_realtime_clock(self, u: np.ndarray, now: float) -> None:
+        """Realtime: apply the first command to step 0, then start the 1/dt timer."""
+        self._clock_running = True
+        self._pending_timer.cancel()
+        self.latency.add(now - self._published_at)
+        self.counters['commands_applied'] += 1
+        self._latest_command = u
+        self.get_logger().info('first command arrived: realtime clock started')
+        self._apply(u)
+        if not self._done:
+            self._step_timer = self.create_timer(self._dt, self._realtime_tick,
+                                                 clock=self._steady)
+
+    def _check_pending(self) -> None:
+        """
+        While step k waits: re-publish ``y_k`` when due, then the watchdog.
+
+        Lockstep: 0 V for the step when no command came within ``lockstep_timeout``.
+        Realtime (before the clock runs): a failure when no command came within
+        ``startup_timeout`` of the start.
+        """
         if not self._waiting or self._done:
             return
-        if time.monotonic() - self._published_at < self._values['lockstep_timeout']:
+        now = time.monotonic()
+        if self._resend.due(now, (self._sub_command.get_publisher_count(),
+                                  self._pub_joints.get_subscription_count())):
+            self.counters['measurements_resent'] += 1
+            self._pub_joints.publish(self._pending_measurement)
+        if self._mode != 'lockstep':
+            waited = now - self._created_at
+            if waited > self._values['startup_timeout']:
+                self._failure = (f'startup timeout after {waited:.1f} s: a controller is '
+                                 'matched but sent no command for step 0 (is the reference '
+                                 'running?); the realtime clock never started')
+                self.get_logger().error(self._failure)
+                self._finish()
+            return
+        if now - self._published_at < self._values['lockstep_timeout']:
             return
         self.counters['commands_missed'] += 1
         self._last_problem_k = self._plant.k

@@ -1,0 +1,42 @@
+"""
+A controller killed mid-run and started again takes over at the step the plant waits for.
+
+The controllers are real processes started with ``ros2 run alqg_ros controller`` (skipped
+without the ros2 command line); plant and reference run in the test's graph.
+"""
+
+import os
+import signal
+import time
+
+from alqg_ros.ros.plant_node import PlantNode
+from alqg_ros.ros.reference_node import ReferenceNode
+from ros2cli_helpers import ros2_cli
+from ros_helpers import overrides, ros_graph
+
+
+def test_killed_controller_is_replaced_without_a_missed_step():
+    with ros_graph() as graph, ros2_cli(graph.domain_id) as cli:
+        graph.add(ReferenceNode(context=graph.context))
+        # a long watchdog: the old behaviour (wait for it, then 0 V) would show as a miss
+        plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
+            {'duration': 0.0, 'lockstep_timeout': 30.0})))
+        first = cli.start(['run', 'alqg_ros', 'controller'])
+        assert graph.spin_until(lambda: plant.plant.k >= 300, timeout=90.0), first.output()
+        os.killpg(first.pid, signal.SIGKILL)
+        assert first.wait(timeout=10.0) is not None
+        graph.spin_for_steps(20)   # a command already in flight is applied
+        stalled_at = plant.plant.k
+        replacement = cli.start(['run', 'alqg_ros', 'controller'])
+        started = time.monotonic()
+        assert graph.spin_until(lambda: plant.plant.k >= stalled_at + 200, timeout=90.0), \
+            replacement.output()
+        took = time.monotonic() - started
+        counters = dict(plant.counters)
+        output = replacement.output()
+    print(f'takeover: step {stalled_at}, {took:.2f} s after the replacement was started, '
+          f'{counters["measurements_resent"]} re-publications')
+    assert counters['commands_missed'] == 0
+    assert counters['watchdog_trips'] == 0
+    assert counters['measurements_resent'] >= 1
+    assert f'initialised from the measurement at step {stalled_at} ' in output
