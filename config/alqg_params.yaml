@@ -8,9 +8,10 @@
   ros__parameters:
     # [plant, controller, reference] control period in s (the paper: 0.001); a double in (0.0, 1.0]
     dt: 0.001
-    # [plant] run length in s (N = round(duration / dt) steps); 0 runs until stopped; a double in
+    # [plant] run length in s (N = round(duration / dt) steps); 0 (the default of a plant started
+    # by hand) runs until stopped; alqg run sets the scenario duration; a double in
     # [0.0, 10000000.0]
-    duration: 1.0
+    duration: 0.0
     # [plant, controller] lockstep: advance when the command of the step arrived (sim time);
     # realtime: wall clock at 1/dt, the last command held; one of lockstep, realtime
     mode: lockstep
@@ -38,6 +39,9 @@
     # [plant] joint_states subscribers (controller, monitor, recorder) to wait for before step 0;
     # an integer in [0, 1000]
     expected_subscribers: 1
+    # [plant] comma-separated node names (a recorder, a monitor) that must subscribe to every
+    # topic of the run before step 0, so that they see all of it; a string
+    wait_for_subscribers: ''
     # [plant] ground-truth and /clock subscribers (monitor, recorder) to wait for before step 0; an
     # integer in [0, 1000]
     expected_truth_subscribers: 0
@@ -51,8 +55,8 @@
     # 1000000000]
     diagnostics_period: 100
     # [plant] wall-clock s a step waits for its command before the plant publishes its
-    # measurement again (then at once when a controller matches, and every period), so that a
-    # (re)started controller takes over; 0 never re-publishes; a double in [0.0, 3600.0]
+    # measurement again for a controller that matched during the wait (then every period), so
+    # that a restarted controller takes over; 0 never re-publishes; a double in [0.0, 3600.0]
     measurement_resend_period: 0.5
     # [plant] sim s after a rejected or missed command during which /diagnostics stays WARN
     # (counters stay cumulative; the level returns to OK after it); a double in [0.0, 10000000.0]

@@ -9,9 +9,17 @@ from alqg_ros.core.timebase import step_stamp_ns
 from alqg_ros.ros import conversions
 from alqg_ros.ros.plant_node import PlantNode
 from alqg_ros.ros.qos import qos, topic
+from alqg_ros.ros.startup_wait import RUN_TOPIC_KEYS
 import pytest
 from rclpy.node import Node
 from ros_helpers import overrides, ros_graph
+
+
+#: Message types of the topics that are not JointState.
+TYPES = {'clock': conversions.Clock, 'command': conversions.Float64MultiArray,
+         'ground_truth_params': conversions.Float64MultiArray,
+         'param_estimates': conversions.Float64MultiArray, 'body_twist': conversions.TwistStamped,
+         'params': conversions.DiagnosticArray, 'diagnostics': conversions.DiagnosticArray}
 
 
 class FakeController(Node):
@@ -145,3 +153,19 @@ def test_pending_measurement_is_published_again_for_a_new_controller(graph):
     assert plant.counters['measurements_resent'] >= 1
     assert plant.counters['commands_missed'] == 0
     assert plant.counters['commands_applied'] == 5
+
+
+def test_plant_waits_for_a_named_subscriber_on_every_topic_of_the_run(graph):
+    fake = graph.add(FakeController(context=graph.context))
+    plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
+        {'duration': 0.0, 'wait_for_subscribers': 'watcher'})))
+    watcher = graph.add(Node('watcher', context=graph.context))
+    keys = list(RUN_TOPIC_KEYS)
+    for key in keys[:-1]:
+        watcher.create_subscription(TYPES.get(key, conversions.JointState), topic(key),
+                                    lambda m: None, qos(key))
+    graph.spin_for_steps(40)
+    assert not plant.started and not fake.measurements   # one topic still unread
+    watcher.create_subscription(TYPES[keys[-1]], topic(keys[-1]), lambda m: None,
+                                qos(keys[-1]))
+    assert graph.spin_until(lambda: plant.started and len(fake.measurements) == 1)

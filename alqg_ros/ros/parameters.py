@@ -183,8 +183,9 @@ def _dt_spec() -> ParamSpec:
 #: Parameters of the plant node.
 PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     _dt_spec(),
-    ParamSpec('duration', 'double', 1.0,
-              'run length in s (N = round(duration / dt) steps); 0 runs until stopped',
+    ParamSpec('duration', 'double', 0.0,
+              'run length in s (N = round(duration / dt) steps); 0 (the default of a plant '
+              'started by hand) runs until stopped; alqg run sets the scenario duration',
               0.0, 1e7),
     ParamSpec('mode', 'string', 'lockstep',
               'lockstep: advance when the command of the step arrived (sim time); realtime: '
@@ -230,6 +231,9 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     ParamSpec('expected_subscribers', 'integer', 1,
               'joint_states subscribers (controller, monitor, recorder) to wait for before '
               'step 0', 0, 1000),
+    ParamSpec('wait_for_subscribers', 'string', '',
+              'comma-separated node names (a recorder, a monitor) that must subscribe to every '
+              'topic of the run before step 0, so that they see all of it'),
     ParamSpec('expected_truth_subscribers', 'integer', 0,
               'ground-truth and /clock subscribers (monitor, recorder) to wait for before '
               'step 0', 0, 1000),
@@ -244,8 +248,9 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               dynamic=True),
     ParamSpec('measurement_resend_period', 'double', 0.5,
               'wall-clock s a step waits for its command before the plant publishes its '
-              'measurement again (then at once when a controller matches, and every period), '
-              'so that a (re)started controller takes over; 0 never re-publishes', 0.0, 3600.0,
+              'measurement again for a controller that matched during the wait (then every '
+              'period), so that a restarted controller takes over; 0 never re-publishes',
+              0.0, 3600.0,
               dynamic=True),
     ParamSpec('diagnostics_window', 'double', 1.0,
               'sim s after a rejected or missed command during which /diagnostics stays WARN '

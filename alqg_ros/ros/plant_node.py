@@ -53,6 +53,7 @@ from alqg_ros.ros.node_common import publish_if_subscribed, run_node, ThrottledL
 from alqg_ros.ros.parameters import declare_node_parameters, plant_config, PLANT_PARAMETERS
 from alqg_ros.ros.plant_status import plant_status_level
 from alqg_ros.ros.qos import qos, topic
+from alqg_ros.ros.startup_wait import missing_subscriptions, parse_node_names, RUN_TOPIC_KEYS
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -124,7 +125,9 @@ class PlantNode(Node):
         self._fresh_command = False    # realtime: a command arrived since the last publish
         self._clock_running = False    # realtime: the 1/dt timer runs (after the first command)
         self._pending_measurement = b''   # the bytes of y_k, re-published while k waits
-        self._resend = MeasurementResend(values['measurement_resend_period'])
+        # realtime start: y_0 again every period until the first command (nothing answered)
+        self._resend = MeasurementResend(values['measurement_resend_period'],
+                                         always=self._mode == 'realtime')
         self._in_timeout = False
         self.counters: Dict[str, int] = {
             'commands_applied': 0, 'commands_rejected': 0, 'commands_missed': 0,
@@ -182,14 +185,17 @@ class PlantNode(Node):
             ready = ready and min(self._pub_truth.get_subscription_count(),
                                   self._pub_truth_params.get_subscription_count(),
                                   self._pub_clock.get_subscription_count()) >= truth_needed
-        if not ready:
+        names = parse_node_names(self._values['wait_for_subscribers'])
+        missing = self._missing_named_subscribers(names) if ready and names else []
+        if not ready or missing:
             waited = time.monotonic() - self._created_at
             if waited > self._values['startup_timeout']:
                 self._failure = (
                     f'startup timeout after {waited:.1f} s: command publishers '
                     f'{self._sub_command.get_publisher_count()} (need 1), joint_states '
                     f'subscribers {self._pub_joints.get_subscription_count()} (need '
-                    f'{self._values["expected_subscribers"]})')
+                    f'{self._values["expected_subscribers"]})'
+                    + (f'; not yet subscribed: {", ".join(missing)}' if missing else ''))
                 self.get_logger().error(self._failure)
                 self._done = True
                 self._startup_timer.cancel()
@@ -200,10 +206,31 @@ class PlantNode(Node):
         self.get_logger().info(
             f'starting {self._mode} run: {self._n_steps or "unlimited"} steps of '
             f'{self._dt * 1e3:g} ms')
+        self._resend.known_publishers(self._command_publishers())
         self._publish_step()
         # lockstep: watchdog and re-publication of y_k; realtime: until the first command
         # (the clock starts only when a controller answered y_0)
         self._pending_timer = self.create_timer(0.01, self._check_pending, clock=self._steady)
+
+    def _command_publishers(self) -> List[tuple]:
+        """Return the endpoint ids of the command publishers the graph shows."""
+        return [tuple(info.endpoint_gid) for info in self.get_publishers_info_by_topic(
+            self._sub_command.topic_name)]
+
+    def _missing_named_subscribers(self, names: List[str]) -> List[str]:
+        """Return what the nodes of ``wait_for_subscribers`` do not read yet (empty: ready)."""
+        own = {'clock': self._pub_clock, 'joint_states': self._pub_joints,
+               'ground_truth': self._pub_truth, 'ground_truth_params': self._pub_truth_params,
+               'body_twist': self._pub_twist, 'diagnostics': self._pub_diag}
+        subscribers = {}
+        unmatched = []
+        for key in RUN_TOPIC_KEYS:
+            name = self.resolve_topic_name(topic(key))
+            infos = self.get_subscriptions_info_by_topic(name)
+            subscribers[name] = [f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos]
+            if key in own and own[key].get_subscription_count() < len(infos):
+                unmatched.append(f'plant writer: {name}')
+        return missing_subscriptions(names, subscribers) + unmatched
 
     def _publish_step(self) -> None:
         """Publish step ``k``: measurement, clock, ground truth, body twist (in that order)."""
@@ -331,8 +358,8 @@ class PlantNode(Node):
         if not self._waiting or self._done:
             return
         now = time.monotonic()
-        if self._resend.due(now, (self._sub_command.get_publisher_count(),
-                                  self._pub_joints.get_subscription_count())):
+        if self._resend.waited_enough(now) and self._resend.due(
+                now, self._command_publishers(), self._pub_joints.get_subscription_count()):
             self.counters['measurements_resent'] += 1
             self._pub_joints.publish(self._pending_measurement)
         if self._mode != 'lockstep':
