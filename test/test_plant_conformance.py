@@ -7,6 +7,7 @@ runs without commands, the pending measurement.
 
 from alqg_ros.core.timebase import step_stamp_ns
 from alqg_ros.ros import conversions
+from alqg_ros.ros.odometry_conversions import Odometry
 from alqg_ros.ros.plant_node import PlantNode
 from alqg_ros.ros.qos import qos, topic
 from alqg_ros.ros.startup_wait import RUN_TOPIC_KEYS
@@ -19,7 +20,8 @@ from ros_helpers import overrides, ros_graph
 TYPES = {'clock': conversions.Clock, 'command': conversions.Float64MultiArray,
          'ground_truth_params': conversions.Float64MultiArray,
          'param_estimates': conversions.Float64MultiArray, 'body_twist': conversions.TwistStamped,
-         'params': conversions.DiagnosticArray, 'diagnostics': conversions.DiagnosticArray}
+         'params': conversions.DiagnosticArray, 'diagnostics': conversions.DiagnosticArray,
+         'odom': Odometry, 'ground_truth_odom': Odometry}
 
 
 class FakeController(Node):

@@ -17,8 +17,8 @@ from typing import List, Mapping, Sequence
 #: Keys of :data:`alqg_ros.ros.qos.TOPICS` a named subscriber must read before step 0
 #: (every topic of a run except the optional ``cmd_vel`` input).
 RUN_TOPIC_KEYS = ('clock', 'joint_states', 'ground_truth', 'ground_truth_params', 'body_twist',
-                  'diagnostics', 'command', 'reference', 'state_estimate', 'params',
-                  'param_estimates')
+                  'odom', 'ground_truth_odom', 'diagnostics', 'command', 'reference',
+                  'state_estimate', 'params', 'param_estimates')
 
 
 def parse_node_names(text: str) -> List[str]:
