@@ -42,6 +42,10 @@
     # [plant] comma-separated node names (a recorder, a monitor) that must subscribe to every
     # topic of the run before step 0, so that they see all of it; a string
     wait_for_subscribers: ''
+    # [plant] with wait_for_subscribers: wall-clock s the named readers must have been in the
+    # graph before step 0 (the controller and reference writers match them only a moment after
+    # the plant sees them); a double in [0.0, 60.0]
+    subscribers_settle_time: 0.5
     # [plant] ground-truth and /clock subscribers (monitor, recorder) to wait for before step 0; an
     # integer in [0, 1000]
     expected_truth_subscribers: 0

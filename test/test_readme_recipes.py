@@ -7,6 +7,7 @@ under ``ros2 run``) and ``set -e``, on a private domain id; whatever it leaves r
 ended by process id afterwards. Skipped without ``ros2`` or outside this checkout's ``.venv``.
 """
 
+import contextlib
 import os
 import pathlib
 import signal
@@ -50,16 +51,20 @@ def run_recipe(script: str, cwd: pathlib.Path, env: dict, timeout: float) -> str
     process = subprocess.Popen(['bash', '-c', 'set -m -e\n' + script], cwd=str(cwd), env=env,
                                stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                                stderr=subprocess.STDOUT, start_new_session=True)
+    note = b''
     try:
         output, _ = process.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
-        output = b'(timeout)'
+        note = f'\n(timeout after {timeout} s)'.encode()
     finally:
         for sig in (signal.SIGINT, signal.SIGKILL):
             for pid in _session_members(process.pid):
-                os.kill(pid, sig)
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, sig)
+        if note:
+            output, _ = process.communicate()
         process.wait()
-    text = output.decode('utf-8', errors='replace')
+    text = (output + note).decode('utf-8', errors='replace')
     assert process.returncode == 0, f'recipe exited with {process.returncode}:\n{text}'
     return text
 

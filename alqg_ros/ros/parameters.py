@@ -332,6 +332,10 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     ParamSpec('wait_for_subscribers', 'string', '',
               'comma-separated node names (a recorder, a monitor) that must subscribe to every '
               'topic of the run before step 0, so that they see all of it'),
+    ParamSpec('subscribers_settle_time', 'double', 0.5,
+              'with wait_for_subscribers: wall-clock s the named readers must have been in the '
+              'graph before step 0 (the controller and reference writers match them only a '
+              'moment after the plant sees them)', 0.0, 60.0),
     ParamSpec('expected_truth_subscribers', 'integer', 0,
               'ground-truth and /clock subscribers (monitor, recorder) to wait for before '
               'step 0', 0, 1000),

@@ -158,6 +158,7 @@ class PlantNode(Node):
         #: ``time.monotonic()`` at step 0 and after the last step (None until then).
         self.started_at: Optional[float] = None
         self.finished_at: Optional[float] = None
+        self._named_ready_since: Optional[float] = None   # wait_for_subscribers all seen
         self._startup_timer = self.create_timer(0.005, self._check_startup, clock=self._steady)
         self._pending_timer = None
         self._step_timer = None
@@ -205,8 +206,17 @@ class PlantNode(Node):
                                   subscriber_nodes(self, self._pub_clock)) >= truth_needed
         names = parse_node_names(self._values['wait_for_subscribers'])
         missing = self._missing_named_subscribers(names) if ready and names else []
-        if not ready or missing:
-            waited = time.monotonic() - self._created_at
+        now = time.monotonic()
+        if names and ready and not missing:
+            # the graph shows the named readers; the other writers (controller, reference)
+            # match them a moment later: the condition must hold for subscribers_settle_time
+            self._named_ready_since = self._named_ready_since or now
+            settled = now - self._named_ready_since >= self._values['subscribers_settle_time']
+        else:
+            self._named_ready_since = None
+            settled = True
+        if not ready or missing or not settled:
+            waited = now - self._created_at
             if waited > self._values['startup_timeout']:
                 self._failure = (
                     f'startup timeout after {waited:.1f} s: command publishers '
