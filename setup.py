@@ -16,6 +16,7 @@ PACKAGE = 'alqg_ros'
 CONSOLE_SCRIPTS = [
     'plant = alqg_ros.ros.plant_node:main',
     'controller = alqg_ros.ros.controller_node:main',
+    'controller_lifecycle = alqg_ros.ros.controller_lifecycle_node:main',
     'reference = alqg_ros.ros.reference_node:main',
     'recorder = alqg_ros.ros.recorder_node:main',
     'alqg = alqg_ros.cli.main:main',

@@ -82,14 +82,7 @@ class ControllerNode(Node):
                                                self._on_parameters)
         self._realtime = self._values['mode'] == 'realtime'
         try:
-            config = controller_config(self._values)
-            if self._realtime:
-                # the design beside the control law; a callback waits for the GIL at most for
-                # the rest of the design's current bytecode run (docs/ros_graph.md)
-                self._controller = RealtimeController(config)
-                bound_gil_wait()
-            else:
-                self._controller = AdaptiveLqgController(config)
+            self._controller = self._make_core()
         except AlqgError as error:
             raise ParameterError(f'node {self.get_name()!r}: {error}') from error
         self._dt = float(self._values['dt'])
@@ -97,16 +90,10 @@ class ControllerNode(Node):
         self._log = ThrottledLog(self.get_logger())
         self._oracle = self._values['adapter.kind'] == 'oracle'
 
-        self._pub_command = self.create_publisher(conversions.Float64MultiArray,
-                                                  topic('command'), qos('command'))
-        self._pub_estimate = self.create_publisher(conversions.JointState,
-                                                   topic('state_estimate'),
-                                                   qos('state_estimate'))
-        self._pub_params = self.create_publisher(conversions.DiagnosticArray, topic('params'),
-                                                 qos('params'))
-        self._pub_theta = self.create_publisher(conversions.Float64MultiArray,
-                                                topic('param_estimates'),
-                                                qos('param_estimates'))
+        self._pub_command = self._output(conversions.Float64MultiArray, 'command')
+        self._pub_estimate = self._output(conversions.JointState, 'state_estimate')
+        self._pub_params = self._output(conversions.DiagnosticArray, 'params')
+        self._pub_theta = self._output(conversions.Float64MultiArray, 'param_estimates')
         # realtime: depth 1, so a controller that falls behind acts on the newest measurement
         # raw: the two per-step inputs are read from their CDR bytes (conversions.*_from_cdr)
         self.create_subscription(conversions.JointState, topic('joint_states'),
@@ -138,6 +125,21 @@ class ControllerNode(Node):
             'late_designs': 0}
         self.last_step: Optional[ControllerStep] = None
         self._last_level: Optional[int] = None
+
+    def _make_core(self) -> Any:
+        """Return a new core controller of the current parameters."""
+        config = controller_config(self._values)
+        if self._realtime:
+            # the design beside the control law; a callback waits for the GIL at most for
+            # the rest of the design's current bytecode run (docs/ros_graph.md)
+            core = RealtimeController(config)
+            bound_gil_wait()
+            return core
+        return AdaptiveLqgController(config)
+
+    def _output(self, msg_type: Any, key: str) -> Any:
+        """Create the publisher of topic ``key`` (a lifecycle publisher in the managed node)."""
+        return self.create_publisher(msg_type, topic(key), qos(key))
 
     # ----------------------------------------------------------------------------------------
     @property
