@@ -19,8 +19,8 @@ it was designed from, so handing one over (one reference assignment) hands over 
 model together.
 """
 
-from dataclasses import dataclass, replace
-from typing import Optional
+from dataclasses import replace
+from typing import NamedTuple, Optional
 
 from alqg_ros.core.adapters import AdapterConfig, AdapterInput, AdapterOutput, make_adapter
 from alqg_ros.core.controller_config import ControllerConfig
@@ -39,14 +39,16 @@ INITIAL_DESIGN_STEP = -1
 
 def _frozen(array: np.ndarray) -> np.ndarray:
     """Return ``array`` marked read-only (same object, same bits)."""
-    array.flags.writeable = False
+    array.setflags(write=False)
     return array
 
 
-@dataclass(frozen=True, eq=False)
-class ControllerDesign:
+class ControllerDesign(NamedTuple):
     """
     Gains and model of one set of estimates: everything the control law needs.
+
+    Immutable: a named tuple (no field can be rebound, and it is cheaper to build than a
+    frozen dataclass on the per-step path) whose arrays are read-only.
 
     Attributes
     ----------
@@ -81,6 +83,14 @@ class ControllerDesign:
     state_map: np.ndarray
     input_map: np.ndarray
     fallback: bool
+
+    def __eq__(self, other: object) -> bool:
+        """Compare by identity (arrays have no single truth value)."""
+        return self is other
+
+    def __hash__(self) -> int:
+        """Hash by identity, as :meth:`__eq__` compares."""
+        return id(self)
 
 
 class GainDesigner:
@@ -118,7 +128,8 @@ class GainDesigner:
         self._kalman_formula = _GainFormula(C_MATRIX, config.w, negate=False)
         self._feedforward = _FeedforwardMaps(_inverse_inertia(config.constants), self._b)
         self._discretiser = _ObserverDiscretiser(self._b, C_MATRIX, config.dt,
-                                                 config.observer_discretisation)
+                                                 config.observer_discretisation,
+                                                 config.observer_measurement)
 
     def reset(self) -> None:
         """Forget the warm start (the next design starts cold)."""
@@ -170,7 +181,7 @@ class GainDesigner:
             _frozen(matrix)
         state_map, input_map = self._feedforward.maps(a)  # eqs. 1.13-1.14
         return ControllerDesign(
-            theta=_frozen(np.array(theta, dtype=np.float64)), source_step=int(source_step),
+            theta=_frozen(theta.copy()), source_step=source_step,
             a=_frozen(a), lqr_gain=_frozen(lqr_gain), integral_gain=integral_gain,
             kalman_gain=_frozen(kalman_gain), observer=observer,
             state_map=_frozen(state_map), input_map=_frozen(input_map),
@@ -194,7 +205,7 @@ class DesignPath:
                 f'config must be a ControllerConfig, got {type(config).__name__}')
         self.config = config
         self.designer = GainDesigner(config)
-        self._adapter = make_adapter(config.adapter, config.constants)
+        self._adapter = make_adapter(config.adapter, config.constants, np.diag(config.w))
         self._theta = config.theta0.copy()
         self._initialised = False
 
@@ -292,7 +303,7 @@ class DesignPath:
         """
         if not isinstance(config, AdapterConfig):
             raise ParameterError(f'config must be an AdapterConfig, got {type(config).__name__}')
-        adapter = make_adapter(config, self.config.constants)
+        adapter = make_adapter(config, self.config.constants, np.diag(self.config.w))
         new_config = replace(self.config, adapter=config)
         if self._initialised:
             adapter.reset(self._theta.copy())

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import math
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
-from alqg_ros.core.errors import ParameterError, ScenarioError
+from alqg_ros.core.errors import ParameterError
 from alqg_ros.core.model import DEFAULT_CONSTANTS, NOMINAL_THETA, RobotConstants
 import numpy as np
 
@@ -383,6 +383,9 @@ CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               choices=('zoh', 'euler')),
     ParamSpec('initial_estimate', 'string', 'measurement', 'x_hat_0 = y_0 or zero',
               choices=('measurement', 'zero')),
+    ParamSpec('observer_measurement', 'string', 'held',
+              'measurement inside a period in eq. 1.19: held y_k, or continuous y(t) = x(t)',
+              choices=('held', 'continuous')),
     ParamSpec('adapter.kind', 'string', 'paper',
               'parameter adapter: paper (eq. 1.23), none, or another kind the core registers '
               '(rls, oracle...); checked by the core'),
@@ -571,7 +574,8 @@ def declare_node_parameters(node: Any, specs: Sequence[ParamSpec],
     Raises
     ------
     ParameterError
-        If an override has the wrong type or is out of range (the key and range are named).
+        If an override has the wrong type or is out of range (the key and range are named);
+        its ``parameter`` attribute holds the parameter's name.
 
     """
     from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
@@ -601,13 +605,18 @@ def declare_node_parameters(node: Any, specs: Sequence[ParamSpec],
         try:
             value = node.declare_parameter(spec.name, spec.default, descriptor).value
         except (InvalidParameterTypeException, InvalidParameterValueException) as error:
-            raise ParameterError(f'node {node.get_name()!r}: parameter {spec.name!r}: '
-                                 f'expected {spec.range_text()}: {error}') from error
+            refused = ParameterError(f'node {node.get_fully_qualified_name()!r}: parameter '
+                                     f'{spec.name!r}: expected {spec.range_text()}: {error}')
+            refused.parameter = spec.name
+            raise refused from error
         if spec.kind == 'double_array':
             value = [float(v) for v in value]
         reason = check_value(spec, value)
         if reason is not None:
-            raise ParameterError(f'node {node.get_name()!r}: parameter {spec.name!r}: {reason}')
+            refused = ParameterError(f'node {node.get_fully_qualified_name()!r}: parameter '
+                                     f'{spec.name!r}: {reason}')
+            refused.parameter = spec.name
+            raise refused
         values[spec.name] = value
 
     def _callback(parameters: List[Any]) -> Any:
@@ -750,6 +759,7 @@ def controller_config(values: Mapping[str, Any]) -> Any:
         adapter=adapter_config(values),
         observer_discretisation=values['observer_discretisation'],
         initial_estimate=values['initial_estimate'],
+        observer_measurement=values['observer_measurement'],
         integral_action=bool(values['integral_action']),
         integral_weight=tuple(values['integral_weight']),
         voltage_limit=values['voltage_limit'] if values['voltage_limit'] > 0.0 else None,
@@ -879,6 +889,7 @@ def controller_parameters(config: Any) -> Dict[str, Any]:
         'kalman.process_noise': _floats(config.process_noise),
         'observer_discretisation': str(config.observer_discretisation),
         'initial_estimate': str(config.initial_estimate),
+        'observer_measurement': str(config.observer_measurement),
         'adapter.kind': str(adapter.kind), 'adapter.gamma': _floats(adapter.gamma),
         'adapter.lower': _floats(adapter.bounds.lower),
         'adapter.upper': _floats(adapter.bounds.upper),
@@ -965,193 +976,7 @@ def _scenario_part(scenario: Any, names: Sequence[str]) -> Any:
     raise ParameterError(f'scenario {type(scenario).__name__} has none of {list(names)}')
 
 
-# --------------------------------------------------------------------------------------------
-# Params files
-# --------------------------------------------------------------------------------------------
-
-def params_document(per_node: Mapping[str, Mapping[str, Any]]) -> Dict[str, Any]:
-    """
-    Build the YAML document of a ``--params-file`` (``/<node>: ros__parameters: ...``).
-
-    Parameters
-    ----------
-    per_node : mapping
-        Node name -> flat parameter dict (dotted names).
-
-    Returns
-    -------
-    dict
-        The document, ready for ``yaml.safe_dump``.
-
-    """
-    document = {}
-    for node, values in per_node.items():
-        nested: Dict[str, Any] = {}
-        for name, value in sorted(values.items()):
-            parts = name.split('.')
-            here = nested
-            for part in parts[:-1]:
-                here = here.setdefault(part, {})
-            here[parts[-1]] = value
-        document[f'/{node}'] = {'ros__parameters': nested}
-    return document
-
-
-def write_params_file(per_node: Mapping[str, Mapping[str, Any]], path: str) -> str:
-    """
-    Write a ``--params-file`` for the nodes.
-
-    Parameters
-    ----------
-    per_node : mapping
-        Node name -> flat parameter dict.
-    path : str
-        Output file.
-
-    Returns
-    -------
-    str
-        ``path``.
-
-    """
-    import yaml
-    with open(path, 'w', encoding='utf-8') as stream:
-        stream.write('# Generated by alqg run: the ROS parameters of one scenario.\n')
-        yaml.safe_dump(params_document(per_node), stream, default_flow_style=None,
-                       sort_keys=True, width=99)
-    return path
-
-
-def _flatten(prefix: str, tree: Mapping[str, Any], out: Dict[str, Any]) -> None:
-    """Flatten nested parameter dicts into dotted names."""
-    for key, value in tree.items():
-        name = f'{prefix}.{key}' if prefix else str(key)
-        if isinstance(value, Mapping):
-            _flatten(name, value, out)
-        else:
-            out[name] = value
-
-
-def _nodes_of_key(key: str, nodes: Sequence[str]) -> List[str]:
-    """Return the nodes that a params-file node key applies to."""
-    if key in ('/**', '**'):
-        return list(nodes)
-    stripped = key.lstrip('/')
-    if stripped.startswith('**/'):
-        stripped = stripped[3:]
-    return [stripped] if stripped in nodes else []
-
-
-def read_params_file(path: str, nodes: Optional[Sequence[str]] = None
-                     ) -> Dict[str, Dict[str, Any]]:
-    """
-    Read and check a ``--params-file`` against the node tables.
-
-    Parameters
-    ----------
-    path : str
-        The YAML file.
-    nodes : sequence of str, optional
-        Nodes to check (default: plant, controller, reference).
-
-    Returns
-    -------
-    dict
-        Node name -> flat dict of the values the file sets for that node (later entries of
-        the file override earlier ones, as rcl applies them).
-
-    Raises
-    ------
-    ScenarioError
-        Naming the file, the key and the allowed range, for a missing or unreadable file,
-        an unknown node or parameter, a wrong type or a value out of range.
-
-    """
-    import yaml
-    nodes = list(nodes or NODE_PARAMETERS)
-    try:
-        with open(path, encoding='utf-8') as stream:
-            document = yaml.safe_load(stream)
-    except OSError as error:
-        raise ScenarioError(f'{path}: cannot read params file: {error}') from error
-    except yaml.YAMLError as error:
-        raise ScenarioError(f'{path}: not valid YAML: {error}') from error
-    if not isinstance(document, Mapping):
-        raise ScenarioError(f'{path}: expected a mapping of node names to '
-                            f'{{ros__parameters: ...}}, got {type(document).__name__}')
-    result: Dict[str, Dict[str, Any]] = {node: {} for node in nodes}
-    for key, body in document.items():
-        every = _nodes_of_key(str(key), list(NODE_PARAMETERS))
-        if not every:
-            raise ScenarioError(f'{path}: node key {key!r} matches none of the nodes '
-                                f'{list(NODE_PARAMETERS)} (use /** or /<node>)')
-        if not isinstance(body, Mapping) or set(body) != {'ros__parameters'}:
-            raise ScenarioError(f'{path}: {key}: expected exactly one key ros__parameters, '
-                                f'got {sorted(body) if isinstance(body, Mapping) else body!r}')
-        flat: Dict[str, Any] = {}
-        _flatten('', body['ros__parameters'] or {}, flat)
-        for name, value in flat.items():
-            if name in BUILTIN_PARAMETERS:
-                continue
-            owners = [node for node in every if name in spec_map(NODE_PARAMETERS[node])]
-            if not owners:
-                known = sorted(set().union(*(spec_map(NODE_PARAMETERS[n]) for n in every)))
-                raise ScenarioError(f'{path}: {key}: unknown parameter {name!r}; the '
-                                    f'parameters of {every} are {known}')
-            for node in owners:
-                if node not in result:
-                    continue
-                spec = spec_map(NODE_PARAMETERS[node])[name]
-                reason = check_value(spec, value)
-                if reason is not None:
-                    raise ScenarioError(f'{path}: {key}: parameter {name!r} of node {node}: '
-                                        f'{reason}')
-                result[node][name] = value
-    return result
-
-
-def check_params_file(path: str, nodes: Optional[Sequence[str]] = None) -> None:
-    """
-    Refuse a params file with a wrong key, type or range (see :func:`read_params_file`).
-
-    Parameters
-    ----------
-    path : str
-        The YAML file.
-    nodes : sequence of str, optional
-        Nodes to check.
-
-    Raises
-    ------
-    ScenarioError
-        As :func:`read_params_file`.
-
-    """
-    read_params_file(path, nodes)
-
-
-def params_files_from_args(args: Sequence[str]) -> List[str]:
-    """
-    Return the ``--params-file`` paths of a ROS command line.
-
-    Parameters
-    ----------
-    args : sequence of str
-        The command line (``sys.argv``).
-
-    Returns
-    -------
-    list of str
-        The paths, in order.
-
-    """
-    paths = []
-    inside = False
-    for index, arg in enumerate(args):
-        if arg == '--ros-args':
-            inside = True
-        elif arg == '--':
-            inside = False
-        elif inside and arg == '--params-file' and index + 1 < len(args):
-            paths.append(args[index + 1])
-    return paths
+# Params files live in alqg_ros.ros.params_files; these names stay importable from here.
+from alqg_ros.ros.params_files import (check_params_file, params_document,  # noqa: E402,F401,I100
+                                       params_files_from_args, read_params_file,
+                                       write_params_file)
