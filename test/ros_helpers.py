@@ -158,3 +158,29 @@ def overrides(values: dict) -> list:
     """
     from rclpy.parameter import Parameter
     return [Parameter(name, value=value) for name, value in values.items()]
+
+
+def plant_beside_reference(graph: RosGraph, plant_values: dict) -> Any:
+    """
+    Add a reference node and a plant node with ``plant_values`` to ``graph``.
+
+    For tests whose controller runs as its own process (``ros2 run alqg_ros controller``).
+
+    Parameters
+    ----------
+    graph : RosGraph
+        The graph.
+    plant_values : dict
+        Plant parameter overrides.
+
+    Returns
+    -------
+    PlantNode
+        The plant.
+
+    """
+    from alqg_ros.ros.plant_node import PlantNode
+    from alqg_ros.ros.reference_node import ReferenceNode
+    graph.add(ReferenceNode(context=graph.context))
+    return graph.add(PlantNode(context=graph.context,
+                               parameter_overrides=overrides(plant_values)))

@@ -7,10 +7,8 @@ controller's state only). Skipped without the ros2 command line.
 """
 
 from alqg_ros.ros.controller_lifecycle_node import ControllerLifecycleNode
-from alqg_ros.ros.plant_node import PlantNode
-from alqg_ros.ros.reference_node import ReferenceNode
 from ros2cli_helpers import ros2_cli
-from ros_helpers import overrides, ros_graph
+from ros_helpers import overrides, plant_beside_reference, ros_graph
 
 
 def _lifecycle(cli, *args):
@@ -38,9 +36,7 @@ def _no_progress(graph, plant):
 
 def test_lifecycle_controller_runs_only_while_active():
     with ros_graph() as graph, ros2_cli(graph.domain_id) as cli:
-        graph.add(ReferenceNode(context=graph.context))
-        plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
-            {'duration': 0.0, 'lockstep_timeout': 60.0})))
+        plant = plant_beside_reference(graph, {'duration': 0.0, 'lockstep_timeout': 60.0})
         node = cli.start(['run', 'alqg_ros', 'controller_lifecycle'])
         assert graph.spin_until(lambda: plant.started, timeout=60.0), node.output()
         state = _lifecycle(cli, 'get')

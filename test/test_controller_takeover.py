@@ -9,18 +9,14 @@ import os
 import signal
 import time
 
-from alqg_ros.ros.plant_node import PlantNode
-from alqg_ros.ros.reference_node import ReferenceNode
 from ros2cli_helpers import ros2_cli
-from ros_helpers import overrides, ros_graph
+from ros_helpers import plant_beside_reference, ros_graph
 
 
 def test_killed_controller_is_replaced_without_a_missed_step():
     with ros_graph() as graph, ros2_cli(graph.domain_id) as cli:
-        graph.add(ReferenceNode(context=graph.context))
         # a long watchdog: the old behaviour (wait for it, then 0 V) would show as a miss
-        plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
-            {'duration': 0.0, 'lockstep_timeout': 30.0})))
+        plant = plant_beside_reference(graph, {'duration': 0.0, 'lockstep_timeout': 30.0})
         first = cli.start(['run', 'alqg_ros', 'controller'])
         assert graph.spin_until(lambda: plant.plant.k >= 300, timeout=90.0), first.output()
         os.killpg(first.pid, signal.SIGKILL)
