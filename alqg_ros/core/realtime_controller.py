@@ -29,7 +29,9 @@ avoid the GIL entirely but costs a copy and a wake-up of another process per sam
 machine whose two cores already run plant, controller and reference.
 
 Reset and :meth:`set_adapter` take the worker's lock (they may wait for one design); they are
-rare (a new run, a parameter change), never per step.
+rare (a new run, a parameter change), never per step. A Riccati failure keeps the last design
+(``design_failures``, reported once as ``riccati_failed``); any other error of the worker is
+counted (``design_errors``, ``last_design_error``) and the worker goes on with the next samples.
 """
 
 from collections import deque
@@ -130,6 +132,8 @@ class RealtimeController(ControllerPaths):
         self.designs = 0
         self.design_fallbacks = 0
         self.design_failures = 0
+        self.design_errors = 0
+        self.last_design_error: Optional[str] = None
         self._reported = (0, 0)
 
     # ---------------------------------------------------------------------------------------
@@ -202,8 +206,8 @@ class RealtimeController(ControllerPaths):
                                             daemon=True)
             self._thread.start()
 
-    def step(self, y: np.ndarray, r: np.ndarray,
-             theta_true: Optional[np.ndarray] = None) -> ControllerStep:
+    def step(self, y: np.ndarray, r: np.ndarray, theta_true: Optional[np.ndarray] = None,
+             notify: bool = True) -> ControllerStep:
         """
         Run the fast path of one step with the newest design; queue the sample for the worker.
 
@@ -215,6 +219,10 @@ class RealtimeController(ControllerPaths):
             Wheel-rate set-points at ``t_k`` in rad/s.
         theta_true : numpy.ndarray, shape (3,), optional
             True parameters; only the oracle adapter uses them.
+        notify : bool
+            Wake the worker now (default). False queues the sample only: the caller sends
+            the command first and then calls :meth:`notify_worker`, so that the worker does
+            not take the GIL between the command and its publication.
 
         Returns
         -------
@@ -248,8 +256,14 @@ class RealtimeController(ControllerPaths):
         with self._wake:
             self._samples.append(sample)
             self._idle.clear()
-            self._wake.notify()
+            if notify:
+                self._wake.notify()
         return result
+
+    def notify_worker(self) -> None:
+        """Wake the worker for the samples queued by ``step(..., notify=False)``."""
+        with self._wake:
+            self._wake.notify()
 
     def wait_idle(self, timeout: Optional[float] = None) -> bool:
         """
@@ -290,7 +304,11 @@ class RealtimeController(ControllerPaths):
                 batch = list(self._samples)
                 self._samples.clear()
                 generation = self._generation
-            self._adapt_and_design(batch, generation)
+            try:
+                self._adapt_and_design(batch, generation)
+            except Exception as error:  # the worker must outlive anything a sample brings
+                self.design_errors += 1
+                self.last_design_error = f'{type(error).__name__}: {error}'
 
     def _adapt_and_design(self, batch: list, generation: int) -> None:
         """Adapt on ``batch`` in order, design for the new estimates and hand the design over."""
