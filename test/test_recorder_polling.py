@@ -115,7 +115,8 @@ def helper_of(pid):
 @pytest.mark.parametrize('nice', [None, 0])
 def test_recorder_process_and_writer_helper_run_at_lower_priority(tmp_path, nice):
     """The executable adds ``nice`` (default 10) to itself and its helper; 0 leaves both."""
-    expected = niceness(os.getpid()) + (10 if nice is None else nice)
+    # The kernel caps niceness at 19, so a suite that itself runs niced still has a target.
+    expected = min(19, niceness(os.getpid()) + (10 if nice is None else nice))
     params = () if nice is None else (f'nice:={nice}',)
     with ros_graph('single') as graph:
         proc = recorder_process(graph.domain_id, tmp_path, 'prio', *params)
