@@ -142,9 +142,7 @@ def _setpoint(msg, topic: str) -> np.ndarray:
 
 
 def _applied(msg, topic: str) -> np.ndarray:
-    names = tuple(msg.name)
-    if names and names != JOINT_NAMES:
-        raise BagFormatError(f'{topic}: joint names must be {list(JOINT_NAMES)}, got {names}')
+    # effort is [u_r, u_l] whatever the plant's joint names (applied_command.py)
     if len(msg.effort) != 2:
         raise BagFormatError(f'{topic}: expected 2 efforts (V), got {len(msg.effort)}')
     return np.array(list(msg.effort), dtype=np.float64)

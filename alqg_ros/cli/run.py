@@ -464,8 +464,10 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
                             'process_model': 'in-process' if args.in_process else 'multi-process',
                             'params_files': [str(p) for p in params_files]}
     try:
+        from alqg_ros.ros.parameters import wheel_joints
         # realtime: the controller skips steps, so a series may jump ahead (not back)
-        monitor = GraphMonitor(dt, max_jump=10 ** 9 if args.mode == 'realtime' else 1,
+        monitor = GraphMonitor(dt, joints=wheel_joints(effective['plant']),
+                               max_jump=10 ** 9 if args.mode == 'realtime' else 1,
                                context=context)
         nodes.append(monitor)
         executor.add_node(monitor)

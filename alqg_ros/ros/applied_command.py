@@ -20,11 +20,20 @@ import numpy as np
 
 
 class AppliedCommandEncoder:
-    """Serialise applied commands for ``Publisher.publish(bytes)``."""
+    """
+    Serialise applied commands for ``Publisher.publish(bytes)``.
 
-    def __init__(self) -> None:
+    Parameters
+    ----------
+    names : sequence of str
+        The right and left wheel joint names (the plant's ``right_wheel_names``,
+        ``left_wheel_names``), in that order.
+
+    """
+
+    def __init__(self, names: Sequence[str] = JOINT_NAMES) -> None:
         """Precompute the joint names."""
-        self._encode = cdr.JointStateEncoder(JOINT_NAMES)
+        self._encode = cdr.JointStateEncoder(tuple(names))
 
     def __call__(self, stamp_ns: int, u: Sequence[float]) -> bytes:
         """
@@ -68,17 +77,14 @@ def applied_command_from_cdr(data: bytes,
     Raises
     ------
     ShapeError
-        If the bytes are malformed, the names are not the wheel joints or ``effort`` does not
-        hold two finite values.
+        If the bytes are malformed or ``effort`` does not hold two finite values (always
+        ``[u_r, u_l]``: the names are the plant's configured wheel joints, right first).
 
     """
     try:
         fields = cdr.read_joint_state(data)
     except cdr.UnsupportedEncoding as error:
         raise ShapeError(f'{name}: {error}') from error
-    if fields.names and tuple(fields.names) != JOINT_NAMES:
-        raise ShapeError(f'{name} joint names must be {list(JOINT_NAMES)}, '
-                         f'got {list(fields.names)}')
     u = np.array(fields.effort, dtype=np.float64)
     if u.shape != (2,) or not np.all(np.isfinite(u)):
         raise ShapeError(f'{name}.effort must hold 2 finite values, got {list(fields.effort)}')

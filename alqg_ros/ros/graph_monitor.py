@@ -24,6 +24,7 @@ from alqg_ros.core.run_record import RunRecord, RunRecordBuilder
 from alqg_ros.core.timebase import period_ns, step_from_stamp_ns, step_time
 from alqg_ros.ros import conversions
 from alqg_ros.ros.applied_command import applied_command_from_cdr
+from alqg_ros.ros.joint_names import DEFAULT_JOINTS, WheelJoints
 from alqg_ros.ros.qos import keep_all, qos, topic
 from alqg_ros.ros.stamp_sequence import AHEAD, IN_SEQUENCE, stamp_verdict
 import numpy as np
@@ -47,16 +48,19 @@ class GraphMonitor(Node):
     max_jump : int
         Largest advance in steps of a series' stamps that is accepted (1 in lockstep, where
         every series has every step; more in realtime, where the controller skips steps).
+    joints : WheelJoints
+        The wheel joint names of the plant's, controller's and reference's messages.
     **kwargs
         Passed to :class:`rclpy.node.Node`.
 
     """
 
     def __init__(self, dt: float, node_name: str = 'alqg_monitor', max_jump: int = 1,
-                 **kwargs: Any) -> None:
+                 joints: WheelJoints = DEFAULT_JOINTS, **kwargs: Any) -> None:
         """Create the subscriptions."""
         super().__init__(node_name, **kwargs)
         self._dt = float(dt)
+        self._joints = joints
         self._dt_ns = period_ns(self._dt)
         self._max_jump = int(max_jump)
         self._last_stamp: Dict[str, int] = {}
@@ -101,7 +105,7 @@ class GraphMonitor(Node):
     def _stamped(self, name: str, data: bytes) -> Optional[int]:
         """Store a state-like message (serialised JointState) under its step."""
         try:
-            stamp, x = conversions.state_from_cdr(data, name)
+            stamp, x = conversions.state_from_cdr(data, name, joints=self._joints)
         except AlqgError:
             self.rejected += 1
             return None
@@ -160,7 +164,7 @@ class GraphMonitor(Node):
     def _on_reference(self, data: bytes) -> None:
         """Store a set-point (serialised JointState) under its step."""
         try:
-            stamp, r = conversions.setpoint_from_cdr(data)
+            stamp, r = conversions.setpoint_from_cdr(data, joints=self._joints)
         except AlqgError:
             self.rejected += 1
             return
