@@ -65,10 +65,13 @@
     # [plant] sim s after a rejected or missed command during which /diagnostics stays WARN
     # (counters stay cumulative; the level returns to OK after it); a double in [0.0, 10000000.0]
     diagnostics_window: 1.0
-    # [plant] lockstep: every this many steps wait until every reader acknowledged what the plant
-    # sent, so a slow reader slows the graph instead of losing samples (0: never; below the depth
-    # of 1000; alqg run sets 250); an integer in [0, 999]
-    ack_window: 0
+    # [plant] lockstep: comma-separated names of readers (alqg/reader_progress frame_id) the
+    # plant waits for when one is more than pace_window steps behind, so that a slow reader slows
+    # the graph instead of losing samples; empty: none (alqg run: its monitor); a string
+    paced_by: ''
+    # [plant] lockstep: steps a paced_by reader may lag (below the depth of 1000); an integer in
+    # [1, 999]
+    pace_window: 500
     # [plant] wall-clock s to wait for the controller and the subscribers before step 0; a double
     # in (0.0, 3600.0]
     startup_timeout: 30.0

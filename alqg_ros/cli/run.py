@@ -443,8 +443,8 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
     generated['plant']['expected_subscribers'] = 2 + int(recording)
     generated['plant']['expected_truth_subscribers'] = 1 + int(recording)
     generated['plant']['exit_when_done'] = True
-    # a slow monitor or recorder slows the graph instead of losing samples (issue 13 point 3)
-    generated['plant']['ack_window'] = ACK_WINDOW
+    # a slow monitor (and the recorder beside it) slows the graph instead of losing samples
+    generated['plant']['paced_by'] = 'alqg_monitor'
     out_dir.mkdir(parents=True, exist_ok=True)
     params_path = write_params_file(generated, str(out_dir / 'ros_params.yaml'))
     params_files = [params_path] + ([args.params_file] if args.params_file else [])
@@ -598,9 +598,6 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
         if failures:
             print('alqg run: ' + '; '.join(failures), file=stream)
 
-
-#: Steps between two waits of the plant for its readers' acknowledgements (plant ack_window).
-ACK_WINDOW = 250
 
 #: Seconds without a new message after the plant finished before missing steps are reported.
 _LOSS_QUIET_S = 5.0

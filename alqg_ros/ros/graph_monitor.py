@@ -21,16 +21,20 @@ from typing import Any, Deque, Dict, Optional, Tuple
 
 from alqg_ros.core.errors import AlqgError, ShapeError
 from alqg_ros.core.run_record import RunRecord, RunRecordBuilder
-from alqg_ros.core.timebase import period_ns, step_from_stamp_ns, step_time
+from alqg_ros.core.timebase import period_ns, step_from_stamp_ns, step_stamp_ns, step_time
 from alqg_ros.ros import conversions
 from alqg_ros.ros.applied_command import applied_command_from_cdr
 from alqg_ros.ros.joint_names import DEFAULT_JOINTS, WheelJoints
 from alqg_ros.ros.qos import keep_all, qos, topic
 from alqg_ros.ros.stamp_sequence import AHEAD, IN_SEQUENCE, stamp_verdict
 import numpy as np
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from std_msgs.msg import Header as ReaderProgress
 
 
+#: Seconds between two ``alqg/reader_progress`` messages of the monitor (the plant's pacing).
+PROGRESS_PERIOD = 0.02
 #: How many /diagnostics messages the monitor keeps (the newest).
 DIAGNOSTICS_KEPT = 100
 
@@ -98,6 +102,11 @@ class GraphMonitor(Node):
                                  qos('params'))
         self.create_subscription(conversions.DiagnosticArray, topic('diagnostics'),
                                  self._on_diagnostics, qos('diagnostics'))
+        self._pub_progress = self.create_publisher(ReaderProgress, topic('reader_progress'),
+                                                   qos('reader_progress'))
+        self._progress_sent = 0
+        self.create_timer(PROGRESS_PERIOD, self._publish_progress,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.subscribed_topics = [topic(key) for key in (
             'joint_states', 'ground_truth', 'ground_truth_params', 'state_estimate',
             'applied_command', 'param_estimates', 'reference')]
@@ -130,6 +139,15 @@ class GraphMonitor(Node):
         if k is not None:
             self._pending['estimate'].append(k)
             self._pair('estimate', 'theta_hat')
+
+    def _publish_progress(self) -> None:
+        """Tell the plant (``paced_by``) how many steps every series holds, if that changed."""
+        steps = min(len(series) for series in self.series.values())
+        if steps and steps != self._progress_sent:
+            self._progress_sent = steps
+            progress = ReaderProgress(frame_id=self.get_name())
+            progress.stamp = conversions.stamp_from_ns(step_stamp_ns(steps - 1, self._dt))
+            self._pub_progress.publish(progress)
 
     def _on_applied(self, data: bytes) -> None:
         """Store the command the plant applied (serialised JointState) under its step."""

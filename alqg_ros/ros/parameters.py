@@ -411,10 +411,13 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               'sim s after a rejected or missed command during which /diagnostics stays WARN '
               '(counters stay cumulative; the level returns to OK after it)', 0.0, 1e7,
               dynamic=True),
-    ParamSpec('ack_window', 'integer', 0,
-              'lockstep: every this many steps wait until every reader acknowledged what the '
-              'plant sent, so a slow reader slows the graph instead of losing samples (0: '
-              'never; below the depth of 1000; alqg run sets 250)', 0, 999),
+    ParamSpec('paced_by', 'string', '',
+              'lockstep: comma-separated names of readers (alqg/reader_progress frame_id) the '
+              'plant waits for when one is more than pace_window steps behind, so that a slow '
+              'reader slows the graph instead of losing samples; empty: none (alqg run: its '
+              'monitor)'),
+    ParamSpec('pace_window', 'integer', 500,
+              'lockstep: steps a paced_by reader may lag (below the depth of 1000)', 1, 999),
     ParamSpec('startup_timeout', 'double', 30.0,
               'wall-clock s to wait for the controller and the subscribers before step 0',
               0.0, 3600.0, low_open=True),

@@ -64,7 +64,7 @@ from alqg_ros.core.model import body_twist
 from alqg_ros.core.odometry import DiffDriveOdometry
 from alqg_ros.core.plant_interface import PlantInterface
 from alqg_ros.core.plant_kinds import make_plant
-from alqg_ros.core.timebase import period_ns, step_count, step_stamp_ns
+from alqg_ros.core.timebase import period_ns, step_count, step_from_stamp_ns, step_stamp_ns
 from alqg_ros.ros import conversions
 from alqg_ros.ros.applied_command import AppliedCommandEncoder
 from alqg_ros.ros.measurement_resend import MeasurementResend
@@ -78,8 +78,8 @@ from alqg_ros.ros.qos import qos, topic
 from alqg_ros.ros.startup_wait import missing_subscriptions, parse_node_names, RUN_TOPIC_KEYS
 import numpy as np
 from rclpy.clock import Clock, ClockType
-from rclpy.duration import Duration
 from rclpy.node import Node
+from std_msgs.msg import Header as ReaderProgress
 
 
 class PlantNode(Node):
@@ -147,8 +147,11 @@ class PlantNode(Node):
         self._encode_truth = conversions.StateEncoder(joints=self._joints)
         self._encode_joints = conversions.StateEncoder(joints=self._joints)
         self._encode_applied = AppliedCommandEncoder(self._joints.names)
-        self._acked_publishers = (self._pub_joints, self._pub_truth, self._pub_truth_params,
-                                  self._pub_applied, self._pub_clock)
+        self._progress: Dict[str, int] = {}
+        self._paused = False
+        self._paused_at = 0.0
+        self.create_subscription(ReaderProgress, topic('reader_progress'), self._on_progress,
+                                 qos('reader_progress'))
         self._angles = np.zeros(2)
         self._started = False
         self._done = False
@@ -166,7 +169,7 @@ class PlantNode(Node):
         self.counters: Dict[str, int] = {
             'commands_applied': 0, 'commands_rejected': 0, 'commands_missed': 0,
             'commands_late': 0, 'commands_stale': 0, 'watchdog_trips': 0,
-            'measurements_resent': 0, 'ack_timeouts': 0}
+            'measurements_resent': 0, 'pace_timeouts': 0}
         #: Command latencies (publish of step k -> its command), s: fixed memory, O(1) a step.
         self.latency = LogHistogram()
         self._last_problem_k: Optional[int] = None   # last rejected or missed command
@@ -278,31 +281,30 @@ class PlantNode(Node):
                 unmatched.append(f'plant writer: {name}')
         return missing_subscriptions(names, subscribers) + unmatched
 
-    def _wait_for_readers(self) -> None:
-        """
-        Lockstep: every ``ack_window`` steps, wait until every reader acknowledged what was sent.
+    def _on_progress(self, msg: ReaderProgress) -> None:
+        """Note how far a pacing reader got; resume a paused lockstep run when it caught up."""
+        self._progress[msg.frame_id] = step_from_stamp_ns(
+            conversions.ns_from_stamp(msg.stamp), self._dt)
+        if self._paused and not self._behind():
+            self._resume()
 
-        A reliable keep_last 1000 writer drops a sample that some reader has not acknowledged
-        after 1000 more; a monitor or recorder that falls that far behind (three recorded runs
-        on two cores) then loses it. Waiting here, every ``ack_window`` (< 1000) steps, for the
-        acknowledgements of the plant's writers makes a slow reader slow the graph instead:
-        nothing is dropped at any load (issue 13 point 3). A reader that does not acknowledge
-        within ``lockstep_timeout`` is logged and counted (``ack_timeouts``), and the run goes on.
-        """
-        timeout = Duration(seconds=float(self._values['lockstep_timeout']))
-        for pub in self._acked_publishers:
-            if pub.get_subscription_count() and not pub.wait_for_all_acked(timeout):
-                self.counters['ack_timeouts'] += 1
-                self._log.warn('ack', f'{pub.topic_name}: a reader did not acknowledge within '
-                                      f'{self._values["lockstep_timeout"]} s')
+    def _behind(self) -> bool:
+        """Return whether a reader of ``paced_by`` is more than ``pace_window`` steps behind."""
+        readers = [name for name in self._values['paced_by'].split(',') if name]
+        if not readers or self._mode != 'lockstep':
+            return False
+        slowest = min(self._progress.get(name, -1) for name in readers)
+        return self._plant.k - slowest > self._values['pace_window']
+
+    def _resume(self) -> None:
+        """Publish the step a pause held back."""
+        self._paused = False
+        self._publish_step()
 
     def _publish_step(self) -> None:
         """Publish step ``k``: measurement, clock, ground truth, body twist (in that order)."""
         plant = self._plant
         k = plant.k
-        window = self._values['ack_window']
-        if window and k and k % window == 0 and self._mode == 'lockstep':
-            self._wait_for_readers()
         stamp = step_stamp_ns(k, self._dt)
         y = plant.measure()
         # the measurement first: the controller starts while the rest goes out
@@ -360,6 +362,11 @@ class PlantNode(Node):
         self._waiting = False
         if self._n_steps is not None and plant.k >= self._n_steps:
             self._finish()
+            return
+        if self._behind():
+            # a reader that falls behind slows the graph instead of losing samples (issue 13
+            # point 3): step k waits until it caught up (or lockstep_timeout passed)
+            self._paused, self._paused_at = True, time.monotonic()
             return
         self._publish_step()
 
@@ -434,8 +441,17 @@ class PlantNode(Node):
 
         Lockstep: 0 V for the step when no command came within ``lockstep_timeout``.
         Realtime (before the clock runs): a failure when no command came within
-        ``startup_timeout`` of the start.
+        ``startup_timeout`` of the start. Lockstep, paused for a reader (``paced_by``): go on
+        after ``lockstep_timeout`` (counted as ``pace_timeouts``).
         """
+        if self._paused and not self._done:
+            if time.monotonic() - self._paused_at >= self._values['lockstep_timeout']:
+                self.counters['pace_timeouts'] += 1
+                self._log.warn('pace', f'a reader of {self._values["paced_by"]!r} is more than '
+                                       f'{self._values["pace_window"]} steps behind for '
+                                       f'{self._values["lockstep_timeout"]} s: going on')
+                self._resume()
+            return
         if not self._waiting or self._done:
             return
         now = time.monotonic()

@@ -150,6 +150,7 @@ TOPICS = {
     'command': ('alqg/command', data_qos),
     'command_queue': ('alqg/command', command_queue_qos),
     'applied_command': ('alqg/applied_command', data_qos),
+    'reader_progress': ('alqg/reader_progress', command_input_qos),
     'reference': ('alqg/reference', latched_qos),
     'cmd_vel': ('alqg/cmd_vel', command_input_qos),
     'state_estimate': ('alqg/state_estimate', data_qos),
