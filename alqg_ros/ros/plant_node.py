@@ -19,8 +19,12 @@ Modes (parameter ``mode``):
 - ``lockstep``: the plant advances only when one command arrives after step ``k`` was
   published; if none arrives within ``lockstep_timeout`` wall-clock seconds, it applies 0 V for
   that step (logged once, counted, reported on ``/diagnostics``) and goes on, so a missing
-  controller never hangs the run and a restarted controller picks up the next step.
-- ``realtime``: a wall-clock timer at ``1/dt``; each tick applies the newest command (held if
+  controller never hangs the run. While a step waits longer than
+  ``measurement_resend_period``, its measurement is published again (at once when a
+  controller matches, and every period), so a restarted controller takes over at the step
+  that waits (:mod:`alqg_ros.ros.measurement_resend`).
+- ``realtime``: the clock starts when the first command (the answer to ``y_0``) arrives; then
+  a wall-clock timer at ``1/dt``; each tick applies the newest command (held if
   none came since the last tick, which counts as late), then publishes the next step. After
   ``command_timeout`` without commands the plant applies 0 V (the watchdog of
   diff_drive_controller's ``cmd_vel_timeout``) until commands return.
@@ -28,6 +32,7 @@ Modes (parameter ``mode``):
 Before step 0 the plant waits (up to ``startup_timeout``) until a controller publishes
 commands and ``expected_subscribers`` readers are matched on ``alqg/joint_states`` (and
 ``expected_truth_subscribers`` on the ground-truth topics), so nothing of step 0 is lost.
+A run in which no command was applied ends as a failure (ERROR, exit status 1).
 
 Wheel angles (JointState.position) are the plant's true wheel angles (the model plant
 integrates its rates with the trapezoidal rule); they are for display only and never enter the
@@ -55,12 +60,15 @@ from alqg_ros.core.plant_interface import PlantInterface
 from alqg_ros.core.plant_kinds import make_plant
 from alqg_ros.core.timebase import period_ns, step_count, step_stamp_ns
 from alqg_ros.ros import conversions
+from alqg_ros.ros.measurement_resend import MeasurementResend
 from alqg_ros.ros.node_common import (publish_if_subscribed, run_node, subscriber_nodes,
                                       ThrottledLog)
 from alqg_ros.ros.odometry_conversions import Odometry, odometry_message
-from alqg_ros.ros.parameters import declare_node_parameters, plant_config, PLANT_PARAMETERS
+from alqg_ros.ros.parameters import (declare_node_parameters, plant_config, PLANT_PARAMETERS,
+                                     wheel_joints)
 from alqg_ros.ros.plant_status import plant_status_level
 from alqg_ros.ros.qos import qos, topic
+from alqg_ros.ros.startup_wait import missing_subscriptions, parse_node_names, RUN_TOPIC_KEYS
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -91,6 +99,7 @@ class PlantNode(Node):
         self._values = declare_node_parameters(self, PLANT_PARAMETERS,
                                                self._on_parameters)
         values = self._values
+        self._joints = wheel_joints(values)
         try:
             self._plant = make_plant(plant_config(values))
         except AlqgError as error:
@@ -124,8 +133,8 @@ class PlantNode(Node):
             conversions.Float64MultiArray, topic('command'), self._on_command, qos('command'),
             raw=True)
 
-        self._encode_truth = conversions.StateEncoder()
-        self._encode_joints = conversions.StateEncoder()
+        self._encode_truth = conversions.StateEncoder(joints=self._joints)
+        self._encode_joints = conversions.StateEncoder(joints=self._joints)
         self._angles = np.zeros(2)
         self._started = False
         self._done = False
@@ -134,10 +143,16 @@ class PlantNode(Node):
         self._last_command_time: Optional[float] = None
         self._latest_command: Optional[np.ndarray] = None
         self._fresh_command = False    # realtime: a command arrived since the last publish
+        self._clock_running = False    # realtime: the 1/dt timer runs (after the first command)
+        self._pending_measurement = b''   # the bytes of y_k, re-published while k waits
+        # realtime start: y_0 again every period until the first command (nothing answered)
+        self._resend = MeasurementResend(values['measurement_resend_period'],
+                                         always=self._mode == 'realtime')
         self._in_timeout = False
         self.counters: Dict[str, int] = {
             'commands_applied': 0, 'commands_rejected': 0, 'commands_missed': 0,
-            'commands_late': 0, 'commands_stale': 0, 'watchdog_trips': 0}
+            'commands_late': 0, 'commands_stale': 0, 'watchdog_trips': 0,
+            'measurements_resent': 0}
         #: Command latencies (publish of step k -> its command), s: fixed memory, O(1) a step.
         self.latency = LogHistogram()
         self._last_problem_k: Optional[int] = None   # last rejected or missed command
@@ -145,8 +160,9 @@ class PlantNode(Node):
         #: ``time.monotonic()`` at step 0 and after the last step (None until then).
         self.started_at: Optional[float] = None
         self.finished_at: Optional[float] = None
+        self._named_ready_since: Optional[float] = None   # wait_for_subscribers all seen
         self._startup_timer = self.create_timer(0.005, self._check_startup, clock=self._steady)
-        self._watchdog_timer = None
+        self._pending_timer = None
         self._step_timer = None
 
     # ----------------------------------------------------------------------------------------
@@ -173,6 +189,8 @@ class PlantNode(Node):
     def _on_parameters(self, changes: Dict[str, Any]) -> Optional[str]:
         """Accept runtime changes of the dynamic parameters (already range-checked)."""
         self._values.update(changes)
+        if 'measurement_resend_period' in changes and hasattr(self, '_resend'):
+            self._resend.period = float(changes['measurement_resend_period'])
         return None
 
     # ----------------------------------------------------------------------------------------
@@ -188,14 +206,26 @@ class PlantNode(Node):
             ready = ready and min(self._pub_truth.get_subscription_count(),
                                   self._pub_truth_params.get_subscription_count(),
                                   subscriber_nodes(self, self._pub_clock)) >= truth_needed
-        if not ready:
-            waited = time.monotonic() - self._created_at
+        names = parse_node_names(self._values['wait_for_subscribers'])
+        missing = self._missing_named_subscribers(names) if ready and names else []
+        now = time.monotonic()
+        if names and ready and not missing:
+            # the graph shows the named readers; the other writers (controller, reference)
+            # match them a moment later: the condition must hold for subscribers_settle_time
+            self._named_ready_since = self._named_ready_since or now
+            settled = now - self._named_ready_since >= self._values['subscribers_settle_time']
+        else:
+            self._named_ready_since = None
+            settled = True
+        if not ready or missing or not settled:
+            waited = now - self._created_at
             if waited > self._values['startup_timeout']:
                 self._failure = (
                     f'startup timeout after {waited:.1f} s: command publishers '
                     f'{self._sub_command.get_publisher_count()} (need 1), joint_states '
                     f'subscribers {self._pub_joints.get_subscription_count()} (need '
-                    f'{self._values["expected_subscribers"]})')
+                    f'{self._values["expected_subscribers"]})'
+                    + (f'; not yet subscribed: {", ".join(missing)}' if missing else ''))
                 self.get_logger().error(self._failure)
                 self._done = True
                 self._startup_timer.cancel()
@@ -206,13 +236,32 @@ class PlantNode(Node):
         self.get_logger().info(
             f'starting {self._mode} run: {self._n_steps or "unlimited"} steps of '
             f'{self._dt * 1e3:g} ms')
+        self._resend.known_publishers(self._command_publishers())
         self._publish_step()
-        if self._mode == 'lockstep':
-            self._watchdog_timer = self.create_timer(0.01, self._check_lockstep_timeout,
-                                                     clock=self._steady)
-        else:
-            self._step_timer = self.create_timer(self._dt, self._realtime_tick,
-                                                 clock=self._steady)
+        # lockstep: watchdog and re-publication of y_k; realtime: until the first command
+        # (the clock starts only when a controller answered y_0)
+        self._pending_timer = self.create_timer(0.01, self._check_pending, clock=self._steady)
+
+    def _command_publishers(self) -> List[tuple]:
+        """Return the endpoint ids of the command publishers the graph shows."""
+        return [tuple(info.endpoint_gid) for info in self.get_publishers_info_by_topic(
+            self._sub_command.topic_name)]
+
+    def _missing_named_subscribers(self, names: List[str]) -> List[str]:
+        """Return what the nodes of ``wait_for_subscribers`` do not read yet (empty: ready)."""
+        own = {'clock': self._pub_clock, 'joint_states': self._pub_joints,
+               'ground_truth': self._pub_truth, 'ground_truth_params': self._pub_truth_params,
+               'body_twist': self._pub_twist, 'odom': self._pub_odom,
+               'ground_truth_odom': self._pub_truth_odom, 'diagnostics': self._pub_diag}
+        subscribers = {}
+        unmatched = []
+        for key in RUN_TOPIC_KEYS:
+            name = self.resolve_topic_name(topic(key))
+            infos = self.get_subscriptions_info_by_topic(name)
+            subscribers[name] = [f'{i.node_namespace.rstrip("/")}/{i.node_name}' for i in infos]
+            if key in own and subscriber_nodes(self, own[key]) == 0:  # 0 also if unmatched
+                unmatched.append(f'plant writer: {name}')
+        return missing_subscriptions(names, subscribers) + unmatched
 
     def _publish_step(self) -> None:
         """Publish step ``k``: measurement, clock, ground truth, body twist (in that order)."""
@@ -221,7 +270,8 @@ class PlantNode(Node):
         stamp = step_stamp_ns(k, self._dt)
         y = plant.measure()
         # the measurement first: the controller starts while the rest goes out
-        self._pub_joints.publish(self._encode_joints(stamp, y, self._angles))
+        self._pending_measurement = self._encode_joints(stamp, y, self._angles)
+        self._pub_joints.publish(self._pending_measurement)
         if k % self._values['clock_period'] == 0:
             self._pub_clock.publish(conversions.encode_clock(stamp))
         x_true = plant.true_state
@@ -233,6 +283,7 @@ class PlantNode(Node):
             publish_if_subscribed(self._pub_twist, lambda: self._twist(stamp, x_true))
             self._publish_odometry(stamp, y)
         self._published_at = time.monotonic()
+        self._resend.published(self._published_at)
         self._fresh_command = False
         self._waiting = True
         if k % self._values['diagnostics_period'] == 0:
@@ -278,9 +329,15 @@ class PlantNode(Node):
         """Stop after the last step and report."""
         self._done = True
         self.finished_at = time.monotonic()
-        for timer in (self._watchdog_timer, self._step_timer):
+        for timer in (self._pending_timer, self._step_timer):
             if timer is not None:
                 timer.cancel()
+        if self.counters['commands_applied'] == 0 and self.failed is None:
+            # a run that no controller drove is no result: say so and exit non-zero
+            self._failure = (f'no command was applied in {self._plant.k} steps '
+                             f'({self.counters["commands_missed"]} missed, '
+                             f'{self.counters["commands_rejected"]} rejected)')
+            self.get_logger().error(self._failure)
         self.publish_status()
         latency = self.latency_percentiles()
         self.get_logger().info(
@@ -312,17 +369,52 @@ class PlantNode(Node):
             self.latency.add(now - self._published_at)
             self.counters['commands_applied'] += 1
             self._apply(u)
+        elif not self._clock_running:
+            self._start_realtime_clock(u, now)
         else:
             if not self._fresh_command:
                 self.latency.add(now - self._published_at)
             self._fresh_command = True
             self._latest_command = u
 
-    def _check_lockstep_timeout(self) -> None:
-        """Lockstep watchdog: apply 0 V when no command came within ``command_timeout``."""
+    def _start_realtime_clock(self, u: np.ndarray, now: float) -> None:
+        """Realtime: apply the first command to step 0, then start the 1/dt timer."""
+        self._clock_running = True
+        self._pending_timer.cancel()
+        self.latency.add(now - self._published_at)
+        self.counters['commands_applied'] += 1
+        self._latest_command = u
+        self.get_logger().info('first command arrived: realtime clock started')
+        self._apply(u)
+        if not self._done:
+            self._step_timer = self.create_timer(self._dt, self._realtime_tick,
+                                                 clock=self._steady)
+
+    def _check_pending(self) -> None:
+        """
+        While step k waits: re-publish ``y_k`` when due, then the watchdog.
+
+        Lockstep: 0 V for the step when no command came within ``lockstep_timeout``.
+        Realtime (before the clock runs): a failure when no command came within
+        ``startup_timeout`` of the start.
+        """
         if not self._waiting or self._done:
             return
-        if time.monotonic() - self._published_at < self._values['lockstep_timeout']:
+        now = time.monotonic()
+        if self._resend.waited_enough(now) and self._resend.due(
+                now, self._command_publishers(), self._pub_joints.get_subscription_count()):
+            self.counters['measurements_resent'] += 1
+            self._pub_joints.publish(self._pending_measurement)
+        if self._mode != 'lockstep':
+            waited = now - self._created_at
+            if waited > self._values['startup_timeout']:
+                self._failure = (f'startup timeout after {waited:.1f} s: a controller is '
+                                 'matched but sent no command for step 0 (is the reference '
+                                 'running?); the realtime clock never started')
+                self.get_logger().error(self._failure)
+                self._finish()
+            return
+        if now - self._published_at < self._values['lockstep_timeout']:
             return
         self.counters['commands_missed'] += 1
         self._last_problem_k = self._plant.k
