@@ -272,13 +272,18 @@ def graph_processes(name: str, duration: float, mode: str,
                  for node in ('reference', 'controller')}
         # as alqg run: the plant starts once controller and reference are on the graph, so that
         # the first periods do not count a controller still starting up
-        _wait_for_upstream(domain, 120.0)
+        if not _wait_for_upstream(domain, 60.0):
+            for proc in procs.values():
+                proc.kill()
+            tails = {node: proc.communicate()[0][-300:] for node, proc in procs.items()}
+            release_domain_id(domain)
+            return {'error': f'controller/reference not on the graph after 60 s: {tails}'}
         plant = subprocess.Popen(node_command('plant', [path]), env=env,
                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         monitor_ctx = None
         pids = {'plant': plant.pid, **{node: proc.pid for node, proc in procs.items()}}
         cpu: Dict[str, Dict[str, float]] = {}
-        killer = threading.Timer(600 + duration * 5, plant.kill)
+        killer = threading.Timer(120 + duration * 5, plant.kill)
         killer.start()
         try:
             if monitor:
