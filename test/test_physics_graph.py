@@ -2,6 +2,7 @@
 
 import dataclasses
 
+from alqg_ros.core.errors import ParameterError
 from alqg_ros.core.odometry import DiffDriveOdometry
 from alqg_ros.core.simulation import run_offline
 from alqg_ros.experiments.scenario_file import load_scenario
@@ -13,6 +14,7 @@ from alqg_ros.ros.plant_node import PlantNode
 from alqg_ros.ros.qos import qos, topic
 from alqg_ros.ros.reference_node import ReferenceNode
 import numpy as np
+import pytest
 from ros_helpers import overrides, ros_graph
 
 
@@ -79,3 +81,16 @@ def test_report_of_a_physics_bag_draws_the_path_from_both_odometry_topics(tmp_pa
     report = write_report([result['bag']], str(tmp_path / 'report'))
     name = next(iter(report['metrics']))
     assert (Path(report['out_dir']) / name / 'path.png').stat().st_size > 1000
+
+
+def test_plant_node_refuses_bad_mujoco_parameters_naming_key_and_range():
+    with ros_graph() as graph:
+        bad = {'plant.kind': 'mujoco', 'plant.friction': -1.0}
+        with pytest.raises(ParameterError, match=r'plant\.friction.*\[0\.0, 1000000\.0\]'):
+            PlantNode(context=graph.context, parameter_overrides=overrides(bad))
+        with pytest.raises(ParameterError, match='plant.kind'):
+            PlantNode(context=graph.context,
+                      parameter_overrides=overrides({'plant.kind': 'gazebo'}))
+        with pytest.raises(ParameterError, match='contact_timeconst'):
+            PlantNode(context=graph.context, parameter_overrides=overrides(
+                {'plant.kind': 'mujoco', 'plant.contact_timeconst': 1e-4}))
