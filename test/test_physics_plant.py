@@ -183,3 +183,22 @@ def test_true_pose_agrees_with_wheel_odometry_without_slip_and_not_with_slip():
     model = Plant(PlantConfig())
     model.step([1.0, 1.0])
     assert model.slip().tolist() == [0.0, 0.0] and model.true_pose()[0] > 0.0
+
+
+def test_coulomb_friction_and_stiction_hold_a_wheel_below_their_torque():
+    # 2 V settle at k_g u / k_bw = 0.016 N m of motor torque per wheel.
+    def turned(**options):
+        plant = _mujoco(friction=100.0, **options)
+        for _ in range(300):
+            plant.step([2.0, 2.0])
+        return float(np.max(np.abs(plant.wheel_angles())))
+
+    free = turned()
+    assert free > 0.05                                   # rad: the wheels turn freely
+    # MuJoCo's dry friction is a soft constraint: a held wheel creeps ~7 mrad while the
+    # motor torque builds up, then stops
+    held = turned(coulomb=0.03)
+    assert held < 0.2 * free                             # dry friction above the torque holds
+    assert turned(coulomb=0.1) == pytest.approx(held, rel=0.05)  # held: the creep only
+    assert turned(coulomb=0.005) > 0.5 * free            # below it the wheels turn
+    assert turned(coulomb=0.005, stiction=0.03) < 0.2 * free  # breakaway above: held

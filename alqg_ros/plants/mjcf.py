@@ -68,13 +68,15 @@ def robot_mjcf(constants: RobotConstants, options: Mapping[str, float], k_f: flo
     friction = float(options['friction'])
     coulomb = float(options['coulomb'])
     noslip = int(options['noslip_iterations'])
+    # the dry-friction constraint as stiff as the tyres (MuJoCo's default lets it creep)
+    joint_timeconst = float(options['contact_timeconst'])
     solref = f'solref="{float(options["contact_timeconst"])!r} 1"'
 
     def wheel(name: str, side: float) -> str:
         return f"""
     <body name="{name}" pos="0 {side * d / 2.0!r} 0">
       <joint name="{name}_joint" type="hinge" axis="0 1 0" damping="{k_f!r}"
-             frictionloss="{coulomb!r}"/>
+             frictionloss="{coulomb!r}" solreffriction="{joint_timeconst!r} 1"/>
       <inertial pos="0 0 0" mass="{m_w!r}"
                 diaginertia="{wheel_diameter!r} {wheel_axle!r} {wheel_diameter!r}"/>
       <geom name="{name}_tyre" type="sphere" size="{r!r}" condim="3"
