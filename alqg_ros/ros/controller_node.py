@@ -47,7 +47,8 @@ from alqg_ros.core.timebase import step_count, step_from_stamp_ns
 from alqg_ros.ros import conversions
 from alqg_ros.ros.node_common import publish_if_subscribed, run_node, ThrottledLog
 from alqg_ros.ros.parameters import (adapter_config, controller_config,
-                                     CONTROLLER_PARAMETERS, declare_node_parameters)
+                                     CONTROLLER_PARAMETERS, declare_node_parameters,
+                                     wheel_joints)
 from alqg_ros.ros.qos import data_qos, qos, topic
 import numpy as np
 from rclpy.node import Node
@@ -81,15 +82,9 @@ class ControllerNode(Node):
         self._values = declare_node_parameters(self, CONTROLLER_PARAMETERS,
                                                self._on_parameters)
         self._realtime = self._values['mode'] == 'realtime'
+        self._joints = wheel_joints(self._values)
         try:
-            config = controller_config(self._values)
-            if self._realtime:
-                # the design beside the control law; a callback waits for the GIL at most for
-                # the rest of the design's current bytecode run (docs/ros_graph.md)
-                self._controller = RealtimeController(config)
-                bound_gil_wait()
-            else:
-                self._controller = AdaptiveLqgController(config)
+            self._controller = self._make_core()
         except AlqgError as error:
             raise ParameterError(f'node {self.get_name()!r}: {error}') from error
         self._dt = float(self._values['dt'])
@@ -97,16 +92,10 @@ class ControllerNode(Node):
         self._log = ThrottledLog(self.get_logger())
         self._oracle = self._values['adapter.kind'] == 'oracle'
 
-        self._pub_command = self.create_publisher(conversions.Float64MultiArray,
-                                                  topic('command'), qos('command'))
-        self._pub_estimate = self.create_publisher(conversions.JointState,
-                                                   topic('state_estimate'),
-                                                   qos('state_estimate'))
-        self._pub_params = self.create_publisher(conversions.DiagnosticArray, topic('params'),
-                                                 qos('params'))
-        self._pub_theta = self.create_publisher(conversions.Float64MultiArray,
-                                                topic('param_estimates'),
-                                                qos('param_estimates'))
+        self._pub_command = self._output(conversions.Float64MultiArray, 'command')
+        self._pub_estimate = self._output(conversions.JointState, 'state_estimate')
+        self._pub_params = self._output(conversions.DiagnosticArray, 'params')
+        self._pub_theta = self._output(conversions.Float64MultiArray, 'param_estimates')
         # realtime: depth 1, so a controller that falls behind acts on the newest measurement
         # raw: the two per-step inputs are read from their CDR bytes (conversions.*_from_cdr)
         self.create_subscription(conversions.JointState, topic('joint_states'),
@@ -126,7 +115,7 @@ class ControllerNode(Node):
                                      topic('ground_truth_params'), self._on_truth_params,
                                      qos('ground_truth_params'))
 
-        self._encode_estimate = conversions.StateEncoder()
+        self._encode_estimate = conversions.StateEncoder(joints=self._joints)
         self._measurements: Dict[int, np.ndarray] = {}
         self._references: Dict[int, np.ndarray] = {}
         self._last_stamp: Optional[int] = None
@@ -138,6 +127,21 @@ class ControllerNode(Node):
             'late_designs': 0, 'design_errors': 0}
         self.last_step: Optional[ControllerStep] = None
         self._last_level: Optional[int] = None
+
+    def _make_core(self) -> Any:
+        """Return a new core controller of the current parameters."""
+        config = controller_config(self._values)
+        if self._realtime:
+            # the design beside the control law; a callback waits for the GIL at most for
+            # the rest of the design's current bytecode run (docs/ros_graph.md)
+            core = RealtimeController(config)
+            bound_gil_wait()
+            return core
+        return AdaptiveLqgController(config)
+
+    def _output(self, msg_type: Any, key: str) -> Any:
+        """Create the publisher of topic ``key`` (a lifecycle publisher in the managed node)."""
+        return self.create_publisher(msg_type, topic(key), qos(key))
 
     # ----------------------------------------------------------------------------------------
     @property
@@ -177,7 +181,8 @@ class ControllerNode(Node):
         """Store a measurement (serialised JointState); run the step if its set-point is there."""
         try:
             stamp, y = conversions.state_from_cdr(
-                data, 'joint_states', self._values['max_rate'], self._values['max_torque'])
+                data, 'joint_states', self._values['max_rate'], self._values['max_torque'],
+                self._joints)
         except AlqgError as error:
             self._reject('rejected_measurements', None, error)
             return
@@ -198,7 +203,8 @@ class ControllerNode(Node):
     def _on_reference(self, data: bytes) -> None:
         """Store a set-point (serialised JointState) by stamp and run a waiting step."""
         try:
-            stamp, r = conversions.setpoint_from_cdr(data, 'reference', self._values['max_rate'])
+            stamp, r = conversions.setpoint_from_cdr(data, 'reference', self._values['max_rate'],
+                                                     self._joints)
         except AlqgError as error:
             self._reject('rejected_references', None, error)
             return
