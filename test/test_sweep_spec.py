@@ -215,6 +215,7 @@ def test_shipped_specs_load():
     names = sorted(path.stem for path in SPECS.glob('*.yaml'))
     assert names == ['adapted_robustness', 'time_varying_family']
     robust = load_spec(SPECS / 'adapted_robustness.yaml')
+    assert load_spec('adapted_robustness').source == str(SPECS / 'adapted_robustness.yaml')
     kinds = next(axis for axis in robust.design.grid if axis.path == 'adapter.kind')
     assert set(kinds.values) == {'none', 'paper', 'rls', 'oracle'}
     seeds = next(axis for axis in robust.design.grid if axis.path == 'noise.seed')

@@ -49,7 +49,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         The subcommand's parser.
 
     """
-    parser.add_argument('spec', metavar='SPEC.yaml', help='sweep spec (config/sweeps/)')
+    parser.add_argument('spec', metavar='SPEC.yaml|NAME',
+                        help='sweep spec file, or the name of one in config/sweeps/')
     parser.add_argument('--out', required=True, metavar='DIR',
                         help='out dir: batches, results.parquet, figures, summary.md; an out '
                              'dir of the same spec is resumed')

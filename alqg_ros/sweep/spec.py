@@ -35,8 +35,8 @@ from typing import Any, Dict, List, Mapping, Optional, Tuple, Union
 
 from alqg_ros.core.errors import AlqgError, ScenarioError
 from alqg_ros.core.metrics import METRIC_DEFINITIONS
-from alqg_ros.experiments.scenario_file import (load_scenario, read_yaml, scenario_from_dict,
-                                                scenario_to_dict)
+from alqg_ros.experiments.scenario_file import (config_dirs, load_scenario, read_yaml,
+                                                scenario_from_dict, scenario_to_dict)
 from alqg_ros.sweep.sampler import (Distribution, format_path, get_value, GridAxis,
                                     parse_path, RANDOM_KINDS, RandomParameter, run_inputs,
                                     set_value, SweepDesign)
@@ -54,6 +54,8 @@ GRID_KINDS = {
     'linspace': '[low, high, n]: n evenly spaced numbers',
     'logspace': '[low, high, n]: n geometrically spaced numbers, 0 < low',
 }
+#: Subfolder of ``config/`` with the shipped specs.
+SPEC_DIR = 'sweeps'
 #: Largest number of runs a spec may describe.
 MAX_RUNS = 10_000_000
 
@@ -440,6 +442,34 @@ def _failure(spec: _Spec, raw: Any) -> FailureRule:
     return FailureRule(metric=metric, above=above, diverged_above=diverged)
 
 
+def find_spec(path_or_name: PathLike) -> Path:
+    """
+    Return the spec file of a path, or of a name in ``config/sweeps/``.
+
+    Parameters
+    ----------
+    path_or_name : str or os.PathLike
+        A path, or a bare name such as ``'adapted_robustness'``, looked up as
+        ``<config dir>/sweeps/<name>.yaml`` in the order of
+        :func:`~alqg_ros.experiments.scenario_file.config_dirs` (the checkout's first, then
+        the installed share directory).
+
+    Returns
+    -------
+    pathlib.Path
+        The file (which may not exist, for a path: :func:`load_spec` says so).
+
+    """
+    text = os.fspath(path_or_name)
+    if text.endswith(('.yaml', '.yml')) or '/' in text or os.sep in text:
+        return Path(text)
+    for directory in config_dirs():
+        candidate = directory / SPEC_DIR / f'{text}.yaml'
+        if candidate.is_file():
+            return candidate
+    return Path(text)
+
+
 def load_spec(path: PathLike) -> SweepSpec:
     """
     Load and validate a sweep spec file.
@@ -447,7 +477,7 @@ def load_spec(path: PathLike) -> SweepSpec:
     Parameters
     ----------
     path : str or os.PathLike
-        The YAML file.
+        The YAML file, or a spec name in ``config/sweeps/`` (:func:`find_spec`).
 
     Returns
     -------
@@ -461,7 +491,7 @@ def load_spec(path: PathLike) -> SweepSpec:
         file and the key).
 
     """
-    file = Path(path)
+    file = find_spec(path)
     if not file.is_file():
         raise ScenarioError(f'{file}: no such sweep spec file')
     data = read_yaml(file)
