@@ -225,3 +225,17 @@ def test_shipped_specs_load():
     family = load_spec(SPECS / 'time_varying_family.yaml')
     assert family.design.base['truth']['variation']['kind'] == 'sine'
     assert family.n_runs >= 100
+
+
+def test_fields_added_to_the_scenario_schema_by_others_sweep_without_a_change_here():
+    # plant.effects came with the plant kinds (issue 10) after the sweep code was written
+    spec = spec_from_dict(_spec(grid={'plant.effects.delay_steps': [0, 2]},
+                                random={'plant.effects.encoder_counts': {'integers': [500, 2000]}},
+                                samples=2))
+    scenario = scenario_from_dict(run_inputs(spec.design, 3).config)
+    values = run_inputs(spec.design, 3).values
+    assert values['plant.effects.delay_steps'] == 2
+    assert scenario.plant.effects.delay_steps == 2
+    assert scenario.plant.effects.encoder_counts == values['plant.effects.encoder_counts']
+    with pytest.raises(ScenarioError, match='plant.effects.delay_steps'):
+        spec_from_dict(_spec(grid={'plant.effects.delay_steps': [0, -1]}))

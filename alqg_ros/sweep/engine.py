@@ -39,6 +39,10 @@ TARGET_TASK_SECONDS = 2.0
 #: At least this many batches per worker thread, for the balance at the end of a sweep.
 BATCHES_PER_THREAD = 4
 
+#: Modules every worker imports when it starts (``dask worker --preload`` does the same on a
+#: cluster): the import of numpy, scipy and the core then belongs to the cluster's start, not
+#: to the first task.
+WORKER_PRELOAD = ('alqg_ros.sweep.runner',)
 #: ``progress(done, total)`` after every written batch.
 ProgressCallback = Callable[[int, int], None]
 PathLike = Union[str, os.PathLike]
@@ -185,7 +189,8 @@ def _client(scheduler: Optional[str], workers: Optional[int]) -> Any:
         return Client(scheduler, timeout='30s')
     count = workers if workers else (os.cpu_count() or 1)
     cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=None, silence_logs=logging.ERROR,
+                           preload=list(WORKER_PRELOAD))
     return Client(cluster)
 
 

@@ -190,6 +190,8 @@ def plot_metric_vs_inputs(table: pa.Table, metric: str, path: Path) -> Path:
             selected = mask & finished
             panel.scatter(inputs[selected], values[selected], s=8, alpha=0.6, label=kind)
         panel.set_xlabel(column[len(INPUT_PREFIX):])
+        if inputs.min() > 0 and inputs.max() / inputs.min() > 10:   # e.g. log-uniform draws
+            panel.set_xscale('log')
         panel.set_ylabel(metric)
         if logarithmic:
             panel.set_yscale('log')

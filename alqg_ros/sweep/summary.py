@@ -127,17 +127,17 @@ def summary_markdown(table: pa.Table, spec: SweepSpec, out_dir: Union[str, Path]
         lines.append(f'| {row["adapter"]} | {row["runs"]} | {row["not_ok"]} | '
                      f'{100 * row["failure_rate"]:.1f} % | {_number(row["median"])} | '
                      f'{_number(row["p90"])} | {_number(row["max"])} |')
-    inputs = input_columns(table.schema)
+    shown = (INPUT_PREFIX + 'adapter.kind', INPUT_PREFIX + 'noise.seed')   # own columns
+    inputs = [name for name in input_columns(table.schema) if name not in shown]
     header = ['run', 'adapter', 'status', metric, 'noise seed', 'sample'] + [
-        name[len(INPUT_PREFIX):] for name in inputs if name != INPUT_PREFIX + 'adapter.kind']
+        name[len(INPUT_PREFIX):] for name in inputs]
     lines += ['', f'## Worst {WORST_ROWS} runs', '',
               f'Re-run one offline: `alqg sim --from-sweep {out_dir} --row RUN --out DIR` '
               '(the same metrics, bit for bit).', '',
               '| ' + ' | '.join(header) + ' |', '|' + ' --- |' * len(header)]
     for row in worst_runs(table, metric):
         cells = [row['run_id'], row['adapter_kind'], row['status'], row[metric],
-                 row['noise_seed'], row['sample']] + [
-            row[name] for name in inputs if name != INPUT_PREFIX + 'adapter.kind']
+                 row['noise_seed'], row['sample']] + [row[name] for name in inputs]
         lines.append('| ' + ' | '.join(_number(cell) for cell in cells) + ' |')
     errors = Counter(row['error'] for row in table.select(['error']).to_pylist()
                      if row['error'])
