@@ -23,13 +23,17 @@ after: the machine is shared, so compare the figures of one run only.
 
 import argparse
 import os
+import pathlib
 import shutil
 import statistics
 import subprocess
+import sys
 import tempfile
 import time
 
 
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))   # measure the checkout (the workers inherit sys.path)
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
 
@@ -45,19 +49,22 @@ def _spec(runs: int, duration: float):
         'samples': runs, 'seed': 12})
 
 
-def _bare(spec) -> float:
+def _bare(spec) -> dict:
     from alqg_ros.core.metrics import compute_metrics
     from alqg_ros.core.simulation import run_offline
     from alqg_ros.experiments.scenario_file import scenario_from_dict
     from alqg_ros.sweep.sampler import run_inputs
     compute_metrics(run_offline(scenario_from_dict(run_inputs(spec.design, 0).config)))  # warm
     started = time.perf_counter()
+    cpu = time.process_time()
     for run_id in range(spec.n_runs):
         compute_metrics(run_offline(scenario_from_dict(run_inputs(spec.design, run_id).config)))
-    return spec.n_runs / (time.perf_counter() - started)
+    seconds = time.perf_counter() - started
+    return {'rate': spec.n_runs / seconds, 'cpu': (time.process_time() - cpu) / spec.n_runs,
+            'busy': 1.0}
 
 
-def _dask(spec, workers: int, scratch: str) -> tuple:
+def _dask(spec, workers: int, scratch: str) -> dict:
     from alqg_ros.sweep.engine import run_sweep
     out = os.path.join(scratch, f'dask{workers}')
     shutil.rmtree(out, ignore_errors=True)
@@ -66,8 +73,11 @@ def _dask(spec, workers: int, scratch: str) -> tuple:
     total = time.perf_counter() - started
     if not outcome.complete:
         raise RuntimeError(f'the sweep on {workers} workers is incomplete')
-    startup = total - outcome.seconds
-    return outcome.ran / outcome.seconds, startup, outcome.batch_size
+    elapsed = sum(outcome.table.column('elapsed_s').to_pylist())
+    cpu = outcome.table.column('cpu_s').to_pylist()
+    return {'rate': outcome.ran / outcome.seconds, 'cpu': sum(cpu) / len(cpu),
+            'busy': elapsed / (outcome.workers * outcome.seconds),
+            'startup': total - outcome.seconds, 'batch': outcome.batch_size}
 
 
 def _summary(values) -> str:
@@ -85,41 +95,53 @@ def main() -> None:
     print(f'load before: {_load()}')
     print(f'workload: {spec.n_runs} runs of adapted ({args.duration:g} s, paper adapter, '
           f'truth +-50 %), {args.repeats} interleaved repeats')
-    rates = {'bare': [], 'dask-1': [], 'dask-2': []}
-    startups = {'dask-1': [], 'dask-2': []}
-    batches = {'dask-1': [], 'dask-2': []}
-    order = list(rates)
+    figures = {'bare': [], 'dask-1': [], 'dask-2': []}
+    order = list(figures)
     with tempfile.TemporaryDirectory(prefix='bench_sweep_') as scratch:
         for repeat in range(args.repeats):
             for name in order[repeat % 3:] + order[:repeat % 3]:   # rotate the order
-                if name == 'bare':
-                    rates[name].append(_bare(spec))
-                else:
-                    rate, startup, batch = _dask(spec, int(name[-1]), scratch)
-                    rates[name].append(rate)
-                    startups[name].append(startup)
-                    batches[name].append(batch)
-                print(f'  repeat {repeat + 1} {name}: {rates[name][-1]:.2f} runs/s', flush=True)
+                result = _bare(spec) if name == 'bare' else _dask(spec, int(name[-1]), scratch)
+                figures[name].append(result)
+                print(f'  repeat {repeat + 1} {name}: {result["rate"]:.2f} runs/s, '
+                      f'{1000 * result["cpu"]:.1f} ms CPU per run, workers busy '
+                      f'{100 * result["busy"]:.1f} %', flush=True)
     print(f'load after: {_load()}')
-    print('\nruns/s (median over repeats, range):')
-    for name, values in rates.items():
-        extra = (f'   cluster start {statistics.median(startups[name]):.1f} s, batch size '
-                 f'{batches[name][-1]}') if name in startups else ''
-        print(f'  {name:7s} {_summary(values)}{extra}')
-    pairs = list(zip(rates['bare'], rates['dask-1'], rates['dask-2']))
-    speedup = [two / one for _, one, two in pairs]
-    overhead = [one / bare for bare, one, _ in pairs]
+
+    def column(name, key):
+        return [result[key] for result in figures[name]]
+
+    print('\nruns/s (median over repeats, range), CPU per run, busy fraction of the workers:')
+    for name in figures:
+        extra = (f'   cluster start {statistics.median(column(name, "startup")):.1f} s, batch '
+                 f'size {figures[name][-1]["batch"]}') if name != 'bare' else ''
+        print(f'  {name:7s} {_summary(column(name, "rate"))}   '
+              f'{1000 * statistics.median(column(name, "cpu")):.1f} ms   '
+              f'{100 * statistics.median(column(name, "busy")):.1f} %{extra}')
+    speedup = [two / one for one, two in zip(column('dask-1', 'rate'), column('dask-2', 'rate'))]
+    overhead = [one / bare for bare, one in zip(column('bare', 'rate'), column('dask-1', 'rate'))]
     print(f'\nparallel: dask-2 / dask-1 = {_summary(speedup)}   (target >= 1.8)')
     print(f'engine:   dask-1 / bare   = {_summary(overhead)}   (target >= 0.90)')
-    per_core = statistics.median(rates['dask-1'])
+    # Load-independent view: CPU per run and the fraction of worker time spent inside runs.
+    cpu_ratio = statistics.median(column('bare', 'cpu')) / statistics.median(
+        column('dask-1', 'cpu'))
+    busy_1 = statistics.median(column('dask-1', 'busy'))
+    busy_2 = statistics.median(column('dask-2', 'busy'))
+    cpu_2 = statistics.median(column('dask-1', 'cpu')) / statistics.median(
+        column('dask-2', 'cpu'))
+    print(f'CPU view: engine = (bare CPU/run) / (dask-1 CPU/run) x busy(dask-1) = '
+          f'{cpu_ratio * busy_1:.2f}; parallel on 2 free cores = 2 x busy(dask-2) x '
+          f'(CPU/run 1 worker / 2 workers) = {2 * busy_2 * cpu_2:.2f}')
+    per_core = statistics.median(column('dask-1', 'rate'))
+    per_core_cpu = busy_1 / statistics.median(column('dask-1', 'cpu'))
     efficiency = statistics.median(speedup) / 2.0
-    print(f'\nruns/s per core (adapted, {args.duration:g} s, dask-1): {per_core:.2f}')
+    print(f'\nruns/s per core (adapted, {args.duration:g} s, dask-1): {per_core:.2f} measured, '
+          f'{per_core_cpu:.2f} from the CPU time per run (a core of its own)')
     for cores in (16, 64):
-        ideal = 1e5 / (per_core * cores)
-        scaled = ideal / min(1.0, efficiency)
-        print(f'10^5 runs on {cores} cores: {ideal / 60:.1f} min at this per-core rate, '
-              f'{scaled / 60:.1f} min at the measured 2-worker efficiency '
-              f'{100 * efficiency:.0f} %')
+        measured = 1e5 / (per_core * cores) / min(1.0, efficiency)
+        free = 1e5 / (per_core_cpu * cores * busy_2)
+        print(f'10^5 runs on {cores} cores: {measured / 60:.1f} min from the measured rate and '
+              f'2-worker efficiency ({100 * efficiency:.0f} %), {free / 60:.1f} min from the CPU '
+              'time per run and the busy fraction')
 
 
 if __name__ == '__main__':

@@ -152,6 +152,7 @@ def test_every_outcome_of_a_run_is_a_row_with_its_error():
         assert all(math.isnan(row[name]) for name in METRIC_DEFINITIONS)
     finished = [r for r in rows if r['status'] in ('ok', 'failed', 'diverged')]
     assert finished
+    assert all(0.0 < r['cpu_s'] and 0.0 < r['elapsed_s'] for r in finished)
     for row in finished:
         scenario = scenario_from_dict(json.loads(row['scenario']))
         metrics = compute_metrics(run_offline(scenario))

@@ -187,10 +187,14 @@ def _client(scheduler: Optional[str], workers: Optional[int]) -> Any:
     from dask.distributed import Client, LocalCluster
     if scheduler:
         return Client(scheduler, timeout='30s')
+    import dask
     count = workers if workers else (os.cpu_count() or 1)
-    cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR,
-                           preload=list(WORKER_PRELOAD))
+    # No dashboard (bokeh is not installed), so the statistical profiler, which interrupts
+    # the task thread every 10 ms to sample its stack, would serve nobody.
+    with dask.config.set({'distributed.worker.profile.enabled': False}):
+        cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR,
+                               preload=list(WORKER_PRELOAD))
     return Client(cluster)
 
 

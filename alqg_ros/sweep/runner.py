@@ -97,12 +97,14 @@ def run_one(task: BatchTask, run_id: int) -> Dict[str, Any]:
     dict
         Column -> value: ``run_id``, ``grid_index``, ``sample``, ``session``, ``status``,
         ``error``, ``adapter_kind``, ``noise_seed``, ``scenario`` (the run's configuration as
-        JSON: ``alqg sim`` of it reproduces the metrics bit for bit), ``elapsed_s``, ``worker``,
+        JSON: ``alqg sim`` of it reproduces the metrics bit for bit), ``elapsed_s`` (wall) and
+        ``cpu_s`` (CPU time of the task's thread) of the run, ``worker``,
         one ``in:<path>`` column per swept value and one column per metric (NaN when the run
         did not finish).
 
     """
     started = time.perf_counter()
+    cpu_started = time.thread_time()
     inputs = run_inputs(task.design, run_id)
     text = json.dumps(inputs.config, sort_keys=True)
     row: Dict[str, Any] = {
@@ -128,6 +130,7 @@ def run_one(task: BatchTask, run_id: int) -> Dict[str, Any]:
             row['status'] = classify(metrics, task.failure)
     row.update(metrics)
     row['elapsed_s'] = time.perf_counter() - started
+    row['cpu_s'] = time.thread_time() - cpu_started
     row['worker'] = f'{socket.gethostname()}:{os.getpid()}'
     return row
 

@@ -39,7 +39,7 @@ _ARROW_TYPES = {'float': pa.float64(), 'int': pa.int64(), 'str': pa.string(),
 _FIXED = (('run_id', pa.int64()), ('grid_index', pa.int64()), ('sample', pa.int64()),
           ('session', pa.int64()), ('status', pa.string()), ('error', pa.string()),
           ('adapter_kind', pa.string()), ('noise_seed', pa.int64()), ('scenario', pa.string()),
-          ('elapsed_s', pa.float64()), ('worker', pa.string()))
+          ('elapsed_s', pa.float64()), ('cpu_s', pa.float64()), ('worker', pa.string()))
 
 PathLike = Union[str, os.PathLike]
 
