@@ -184,6 +184,13 @@ def test_batches_table_resume_bookkeeping_and_report(tmp_path):
     with pytest.raises(ScenarioError, match=r'run\(s\) \[2\] already written'):
         done_runs(out)
     (out / 'batches' / 'c.parquet').unlink()
+    # a batch of an older version without a column merges with that column null
+    older = rows_to_table(run_batch(task, [3]), schema).drop_columns(['cpu_s'])
+    pq.write_table(older, out / 'batches' / 'older.parquet')
+    merged = merge_batches(out, schema)
+    assert merged.column('run_id').to_pylist() == [0, 1, 2, 3, 5]
+    assert merged.column('cpu_s').to_pylist()[3] is None
+    (out / 'batches' / 'older.parquet').unlink()
     # the report: figures and the worst runs in order
     figures = write_figures(table, out)
     assert [p.name for p in figures] == ['metric_distribution.png', 'failure_rate.png',

@@ -272,7 +272,7 @@ def merge_batches(out_dir: PathLike, schema: pa.Schema) -> pa.Table:
         The merged table (also written to ``DIR/results.parquet``).
 
     """
-    tables = [pq.read_table(path, schema=schema) for path in batch_files(out_dir)]
+    tables = [_conform(pq.read_table(path), schema) for path in batch_files(out_dir)]
     merged = pa.concat_tables(tables) if tables else schema.empty_table()
     merged = merged.sort_by('run_id')
     target = Path(out_dir) / RESULTS
@@ -315,6 +315,13 @@ def read_row(out_dir: PathLike, run_id: int) -> Dict[str, Any]:
         if table.num_rows:
             return table.to_pylist()[0]
     raise ScenarioError(f'{directory}: no run {run_id} in the results')
+
+
+def _conform(table: pa.Table, schema: pa.Schema) -> pa.Table:
+    """Give a batch the sweep's schema: a column that an older version did not write is null."""
+    columns = [table.column(field.name).cast(field.type) if field.name in table.column_names
+               else pa.nulls(table.num_rows, field.type) for field in schema]
+    return pa.Table.from_arrays(columns, schema=schema)
 
 
 def _atomic_write_text(path: Path, text: str) -> None:
