@@ -10,6 +10,7 @@ import time
 from typing import Any, Callable, List, Optional, Sequence
 
 from alqg_ros.core.errors import AlqgError
+from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
 
 class ThrottledLog:
@@ -52,6 +53,52 @@ class ThrottledLog:
             self._last[key] = now
         else:
             self._suppressed[key] = self._suppressed.get(key, 0) + 1
+
+
+def _matches(offered: Any, requested: Any) -> bool:
+    """
+    Return whether a subscription's reliability and durability accept a publisher's.
+
+    (rclpy's ``qos_check_compatible`` refuses every discovered profile here: they carry
+    infinite deadline and lease durations where the local profile has the defaults.)
+    """
+    if (requested.reliability == ReliabilityPolicy.RELIABLE
+            and offered.reliability == ReliabilityPolicy.BEST_EFFORT):
+        return False
+    return not (requested.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                and offered.durability == DurabilityPolicy.VOLATILE)
+
+
+def subscriber_nodes(node: Any, publisher: Any) -> int:
+    """
+    Return how many nodes read ``publisher``'s topic (each once), or 0 while one is unmatched.
+
+    ``Publisher.get_subscription_count()`` counts subscriptions, and a node may hold several on
+    one topic (the reference subscribes to ``/clock`` twice: best effort as ROS time sources
+    do, and reliable for lockstep). This counts the distinct nodes of the discovered
+    subscriptions whose reliability and durability match the publisher's, and answers 0 while fewer
+    subscriptions are matched than discovered (the graph cache and the DDS match are updated
+    separately), so a count of n means that n nodes receive what is published next.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The publisher's node (for the graph query).
+    publisher : rclpy.publisher.Publisher
+        The publisher.
+
+    Returns
+    -------
+    int
+        The number of distinct reading nodes.
+
+    """
+    offered = publisher.qos_profile
+    infos = [info for info in node.get_subscriptions_info_by_topic(publisher.topic_name)
+             if _matches(offered, info.qos_profile)]
+    if publisher.get_subscription_count() < len(infos):
+        return 0
+    return len({(info.node_namespace, info.node_name) for info in infos})
 
 
 def publish_if_subscribed(publisher: Any, build: Callable[[], Any]) -> bool:
@@ -195,9 +242,41 @@ def run_node(factory: Callable[..., Any], argv: Optional[Sequence[str]] = None,
     argv : sequence of str, optional
         Command line (default ``sys.argv``); ROS arguments are passed to rclpy.
     node_name : str
-        Node name used in error messages and to check ``--params-file`` arguments.
+        Node name used in error messages. ``--params-file`` arguments are read by rclpy
+        itself (for the node's fully qualified name, remaps and namespaces included); they
+        are only checked first for bad bytes and YAML aliases, and a refused value names the
+        files that set it.
     done : callable, optional
         Predicate on the node; the process exits 0 once it is true.
+
+    Returns
+    -------
+    int
+        0 on a clean stop, 2 on a configuration error, 1 on any other failure.
+
+    """
+    return run_nodes([factory], argv, [node_name],
+                     None if done is None else (lambda nodes: done(nodes[0])))
+
+
+def run_nodes(factories: Sequence[Callable[..., Any]], argv: Optional[Sequence[str]] = None,
+              node_names: Sequence[str] = ('node',),
+              done: Optional[Callable[[List[Any]], bool]] = None) -> int:
+    """
+    Run nodes in this process on one executor until SIGINT/SIGTERM (or until ``done(nodes)``).
+
+    Parameters
+    ----------
+    factories : sequence of callable
+        Build the nodes, in this order: ``factory(context=...)``.
+    argv : sequence of str, optional
+        Command line (default ``sys.argv``); ROS arguments are passed to rclpy (a params file
+        applies to every node whose name it names, and ``/**`` to all).
+    node_names : sequence of str
+        Names used in error messages (``--params-file`` arguments are read by rclpy itself,
+        checked first for bad bytes and YAML aliases, as in :func:`run_node`).
+    done : callable, optional
+        Predicate on the list of nodes; the process exits 0 once it is true.
 
     Returns
     -------
@@ -209,14 +288,17 @@ def run_node(factory: Callable[..., Any], argv: Optional[Sequence[str]] = None,
     from rclpy.context import Context
     from rclpy.executors import ExternalShutdownException
 
-    from alqg_ros.ros.parameters import check_params_file, params_files_from_args
+    from alqg_ros.ros.params_files import (check_params_file_text, files_setting,
+                                           params_files_from_args)
 
+    label = '+'.join(node_names)
     args: List[str] = list(sys.argv if argv is None else argv)
+    params_files = params_files_from_args(args)
     try:
-        for path in params_files_from_args(args):
-            check_params_file(path, [node_name])
+        for path in params_files:  # rclpy reads them; refuse aliases and bad bytes first
+            check_params_file_text(path)
     except AlqgError as error:
-        print(f'{node_name}: refused: {error}', file=sys.stderr)
+        print(f'{label}: refused: {error}', file=sys.stderr)
         return 2
     context = Context()
     rclpy.init(args=args, context=context, signal_handler_options=rclpy.SignalHandlerOptions.NO)
@@ -227,30 +309,34 @@ def run_node(factory: Callable[..., Any], argv: Optional[Sequence[str]] = None,
 
     signal.signal(signal.SIGINT, _stop)
     signal.signal(signal.SIGTERM, _stop)
-    node = None
+    nodes: List[Any] = []
     executor = None
     code = 0
     try:
         try:
-            node = factory(context=context)
+            for factory in factories:
+                nodes.append(factory(context=context))
         except AlqgError as error:
-            print(f'{node_name}: refused: {error}', file=sys.stderr)
+            sources = files_setting(params_files, getattr(error, 'parameter', '') or '')
+            where = f' (set in {", ".join(sources)})' if sources else ''
+            print(f'{label}: refused: {error}{where}', file=sys.stderr)
             return 2
         executor = make_executor(context)
-        executor.add_node(node)
-        spin_until_stopped(executor, node, lambda: stopping['flag'] or (
-            done is not None and done(node)))
+        for node in nodes:
+            executor.add_node(node)
+        spin_until_stopped(executor, nodes[0], lambda: stopping['flag'] or (
+            done is not None and done(nodes)))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as error:  # a node must say why it died, then exit non-zero
-        print(f'{node_name}: failed: {type(error).__name__}: {error}', file=sys.stderr)
+        print(f'{label}: failed: {type(error).__name__}: {error}', file=sys.stderr)
         code = 1
     finally:
-        if node is not None:
+        for node in nodes:
             flush_publishers(node)
         if executor is not None:
             executor.shutdown()
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()
         if context.ok():
             rclpy.shutdown(context=context)
