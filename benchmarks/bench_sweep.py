@@ -61,7 +61,7 @@ def _bare(spec) -> dict:
         compute_metrics(run_offline(scenario_from_dict(run_inputs(spec.design, run_id).config)))
     seconds = time.perf_counter() - started
     return {'rate': spec.n_runs / seconds, 'cpu': (time.process_time() - cpu) / spec.n_runs,
-            'busy': 1.0}
+            'busy': 1.0, 'client': 0.0}
 
 
 def _dask(spec, workers: int, scratch: str) -> dict:
@@ -76,6 +76,7 @@ def _dask(spec, workers: int, scratch: str) -> dict:
     elapsed = sum(outcome.table.column('elapsed_s').to_pylist())
     cpu = outcome.table.column('cpu_s').to_pylist()
     return {'rate': outcome.ran / outcome.seconds, 'cpu': sum(cpu) / len(cpu),
+            'client': outcome.client_cpu_seconds / outcome.ran,
             'busy': elapsed / (outcome.workers * outcome.seconds),
             'startup': total - outcome.seconds, 'batch': outcome.batch_size}
 
@@ -104,7 +105,8 @@ def main() -> None:
                 figures[name].append(result)
                 print(f'  repeat {repeat + 1} {name}: {result["rate"]:.2f} runs/s, '
                       f'{1000 * result["cpu"]:.1f} ms CPU per run, workers busy '
-                      f'{100 * result["busy"]:.1f} %', flush=True)
+                      f'{100 * result["busy"]:.1f} %, client CPU per run '
+                      f'{1000 * result["client"]:.1f} ms', flush=True)
     print(f'load after: {_load()}')
 
     def column(name, key):
@@ -122,17 +124,20 @@ def main() -> None:
     print(f'\nparallel: dask-2 / dask-1 = {_summary(speedup)}   (target >= 1.8)')
     print(f'engine:   dask-1 / bare   = {_summary(overhead)}   (target >= 0.90)')
     # Load-independent view: CPU per run and the fraction of worker time spent inside runs.
-    cpu_ratio = statistics.median(column('bare', 'cpu')) / statistics.median(
-        column('dask-1', 'cpu'))
+    # The client (with the LocalCluster's scheduler) shares the cores with the workers, so its
+    # CPU per run counts against them.
+    bare_cpu = statistics.median(column('bare', 'cpu'))
+    cost_1 = statistics.median(column('dask-1', 'cpu')) + statistics.median(
+        column('dask-1', 'client'))
+    cost_2 = statistics.median(column('dask-2', 'cpu')) + statistics.median(
+        column('dask-2', 'client'))
     busy_1 = statistics.median(column('dask-1', 'busy'))
     busy_2 = statistics.median(column('dask-2', 'busy'))
-    cpu_2 = statistics.median(column('dask-1', 'cpu')) / statistics.median(
-        column('dask-2', 'cpu'))
-    print(f'CPU view: engine = (bare CPU/run) / (dask-1 CPU/run) x busy(dask-1) = '
-          f'{cpu_ratio * busy_1:.2f}; parallel on 2 free cores = 2 x busy(dask-2) x '
-          f'(CPU/run 1 worker / 2 workers) = {2 * busy_2 * cpu_2:.2f}')
+    print(f'CPU view (load-independent): engine = bare CPU/run / (worker + client CPU/run) x '
+          f'busy(dask-1) = {bare_cpu / cost_1 * busy_1:.2f}; parallel on 2 free cores = 2 x '
+          f'busy(dask-2) x cost(dask-1) / cost(dask-2) = {2 * busy_2 * cost_1 / cost_2:.2f}')
     per_core = statistics.median(column('dask-1', 'rate'))
-    per_core_cpu = busy_1 / statistics.median(column('dask-1', 'cpu'))
+    per_core_cpu = busy_1 / cost_1
     efficiency = statistics.median(speedup) / 2.0
     print(f'\nruns/s per core (adapted, {args.duration:g} s, dask-1): {per_core:.2f} measured, '
           f'{per_core_cpu:.2f} from the CPU time per run (a core of its own)')

@@ -73,6 +73,9 @@ class SweepOutcome:
         Worker threads of the cluster.
     seconds : float
         Wall time of the computing part (from the cluster being ready to the last batch).
+    client_cpu_seconds : float
+        CPU time of this process over the same part (the client, the Parquet writes and, with
+        a LocalCluster, the scheduler): what the engine costs beside the runs.
 
     """
 
@@ -85,6 +88,7 @@ class SweepOutcome:
     batch_size: int
     workers: int
     seconds: float
+    client_cpu_seconds: float = 0.0
 
     @property
     def complete(self) -> bool:
@@ -263,7 +267,7 @@ def run_sweep(spec: SweepSpec, out_dir: PathLike, scheduler: Optional[str] = Non
         written: Set[int] = set()
         failed: List[str] = []
         threads = 0
-        seconds = 0.0
+        seconds = client_cpu = 0.0
         if remaining:
             client = _client(scheduler, workers)
             futures: List[Any] = []
@@ -273,6 +277,7 @@ def run_sweep(spec: SweepSpec, out_dir: PathLike, scheduler: Optional[str] = Non
                     progress(skipped, spec.n_runs)
                 task = BatchTask(design=spec.design, failure=spec.failure, session=session)
                 started = time.perf_counter()
+                cpu_started = time.process_time()
                 counter = iter(range(sys.maxsize))
                 queue = as_completed()
 
@@ -312,6 +317,7 @@ def run_sweep(spec: SweepSpec, out_dir: PathLike, scheduler: Optional[str] = Non
                             submit(ids)
                         todo = []
                 seconds = time.perf_counter() - started
+                client_cpu = time.process_time() - cpu_started
             except KeyboardInterrupt:
                 log(f'interrupted: {len(written)} runs written this session; the same command '
                     'resumes')
@@ -327,4 +333,4 @@ def run_sweep(spec: SweepSpec, out_dir: PathLike, scheduler: Optional[str] = Non
         log(f'a task failed for good: {text}')
     return SweepOutcome(out_dir=directory, table=table, n_runs=spec.n_runs, skipped=skipped,
                         ran=len(written), missing=missing, batch_size=chosen, workers=threads,
-                        seconds=seconds)
+                        seconds=seconds, client_cpu_seconds=client_cpu)
