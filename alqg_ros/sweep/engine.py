@@ -43,6 +43,20 @@ BATCHES_PER_THREAD = 4
 #: cluster): the import of numpy, scipy and the core then belongs to the cluster's start, not
 #: to the first task.
 WORKER_PRELOAD = ('alqg_ros.sweep.runner',)
+#: Dask settings of the clusters this module starts (and of its client), against the periodic
+#: work that competes with the runs for the cores (measured here: an idle LocalCluster of one
+#: worker cost its client process 24 ms of CPU per second with Dask's defaults, 10 with
+#: these). No dashboard (bokeh is not installed), so the statistical profiler, which interrupts
+#: the task thread every 10 ms to sample its stack, serves nobody; the event-loop tick and the
+#: system monitor run less often; work stealing is off (equal tasks on one thread per worker
+#: are balanced by the scheduler's queue). A ``dask worker`` of a running cluster takes the
+#: same from ``DASK_DISTRIBUTED__...`` environment variables (docs/sweeps.md).
+QUIET_CLUSTER = {
+    'distributed.worker.profile.enabled': False,
+    'distributed.admin.tick.interval': '1s',
+    'distributed.admin.system-monitor.interval': '5s',
+    'distributed.scheduler.work-stealing': False,
+}
 #: ``progress(done, total)`` after every written batch.
 ProgressCallback = Callable[[int, int], None]
 PathLike = Union[str, os.PathLike]
@@ -188,18 +202,16 @@ def _measured_batch_size(rows: List[dict], remaining: int, threads: int, target:
 
 def _client(scheduler: Optional[str], workers: Optional[int]) -> Any:
     """Connect to a running scheduler, or start a LocalCluster of process workers."""
-    from dask.distributed import Client, LocalCluster
-    if scheduler:
-        return Client(scheduler, timeout='30s')
     import dask
-    count = workers if workers else (os.cpu_count() or 1)
-    # No dashboard (bokeh is not installed), so the statistical profiler, which interrupts
-    # the task thread every 10 ms to sample its stack, would serve nobody.
-    with dask.config.set({'distributed.worker.profile.enabled': False}):
+    from dask.distributed import Client, LocalCluster
+    with dask.config.set(QUIET_CLUSTER):
+        if scheduler:
+            return Client(scheduler, timeout='30s')
+        count = workers if workers else (os.cpu_count() or 1)
         cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
                                dashboard_address=None, silence_logs=logging.ERROR,
                                preload=list(WORKER_PRELOAD))
-    return Client(cluster)
+        return Client(cluster)
 
 
 def _close(client: Any) -> None:
