@@ -130,7 +130,7 @@ def test_classify_by_the_failure_rule():
     assert classify({**metrics, 'overshoot': math.nan}, rule) == 'ok'   # no edge: undefined
 
 
-def test_every_outcome_of_a_run_is_a_row_with_its_error():
+def test_every_outcome_of_a_run_is_a_row_with_its_error(tmp_path):
     spec = spec_from_dict(_data(
         duration=0.05, base='time_varying_adapted', grid={'integrator.max_substeps': [10000, 1]},
         random={'truth.theta[0]': {'normal': [0.0522, 0.04]}}, samples=4,
@@ -153,6 +153,14 @@ def test_every_outcome_of_a_run_is_a_row_with_its_error():
     finished = [r for r in rows if r['status'] in ('ok', 'failed', 'diverged')]
     assert finished
     assert all(0.0 < r['cpu_s'] and 0.0 < r['elapsed_s'] for r in finished)
+    # the report takes runs without metrics: counted, listed first among the worst, not drawn
+    table = rows_to_table(rows, table_schema(spec))
+    text = summary_markdown(table, spec, tmp_path)
+    assert f'| invalid | {len(invalid)} |' in text and f'| error | {len(errors)} |' in text
+    assert f'| {len(errors)} | ParameterError: Runge-Kutta needed more' in text
+    first_worst = text.split('## Worst')[1].splitlines()[6]
+    assert first_worst.split(' | ')[2] in ('invalid', 'error')
+    assert all(p.stat().st_size > 0 for p in write_figures(table, tmp_path))
     for row in finished:
         scenario = scenario_from_dict(json.loads(row['scenario']))
         metrics = compute_metrics(run_offline(scenario))
