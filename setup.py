@@ -69,6 +69,7 @@ setup(
         ('share/' + PACKAGE, ['package.xml']),
         ('share/' + PACKAGE + '/config', sorted(glob('config/*.yaml') + glob('config/*.json'))),
         ('share/' + PACKAGE + '/config/sweeps', sorted(glob('config/sweeps/*.yaml'))),
+        ('share/' + PACKAGE + '/config/families', sorted(glob('config/families/*.yaml'))),
     ],
     install_requires=['setuptools'],
     extras_require={'test': ['pytest', 'hypothesis', 'control', 'rosbags']},

@@ -22,7 +22,7 @@ def results():
     names = ('adapted', 'time_varying', 'slow_variation', 'sensor_noise', 'step_change',
              'voltage_limit', 'adapted_integral')
     scenarios = [load_scenario(name) for name in names]
-    out = cmp.compare(scenarios, cmp.DEFAULT_ADAPTERS, keep_records=False)
+    out = cmp.compare(scenarios, ('none', 'paper', 'rls', 'oracle'), keep_records=False)
     return {name: {kind: entry['metrics'] for kind, entry in runs.items()}
             for name, runs in out.items()}
 

@@ -87,6 +87,8 @@ def test_make_adapter_builds_the_new_kinds(kind, cls):
     ('supervised', {'window': 5}),
     ('supervised', {'decision_period': 50, 'window': 30}),
     ('supervised', {'margin': 1.0}),
+    ('supervised', {'min_window': 1}),
+    ('supervised', {'min_window': 40, 'window': 30}),
     ('supervised', {'inner': 'supervised'}),
     ('supervised', {'inner': 'none'}),
     ('joint_ekf', {'parameter_rate': [0.0, 1.0, 1.0]}),
@@ -219,12 +221,12 @@ def test_supervisor_refuses_a_model_that_predicts_worse():
 
 def test_supervised_is_not_worse_than_no_adaptation_at_ten_times_the_noise():
     # Issue 11's case: RLS alone is worse than no adaptation at 10x noise (its k_bw settles
-    # about twice too high); the shipped safe adapter (supervised noise_aware) may not be. 0.4 s.
-    none = _rms('sensor_noise', 'none', noise=NOISE_10X, duration=0.4)
-    rls = _rms('sensor_noise', 'rls', noise=NOISE_10X, duration=0.4)
-    supervised = _rms('sensor_noise', 'supervised', noise=NOISE_10X, duration=0.4)
-    assert rls > 1.05 * none
-    assert supervised <= 1.02 * none
+    # about twice too high); noise_aware and supervised (noise_aware inside) may not be. The
+    # issue's 1 s run.
+    none = _rms('sensor_noise', 'none', noise=NOISE_10X)
+    assert _rms('sensor_noise', 'rls', noise=NOISE_10X) > 1.05 * none
+    assert _rms('sensor_noise', 'noise_aware', noise=NOISE_10X) <= 1.02 * none
+    assert _rms('sensor_noise', 'supervised', noise=NOISE_10X) <= 1.02 * none
 
 
 def test_supervised_runs_are_deterministic():

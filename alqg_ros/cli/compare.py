@@ -30,7 +30,7 @@ import sys
 from typing import Dict, List, Mapping, Optional, Sequence
 
 from alqg_ros.core.adapters import adapter_kinds, AdapterConfig, make_adapter
-from alqg_ros.core.errors import AlqgError, ParameterError
+from alqg_ros.core.errors import AlqgError, ParameterError, ScenarioError
 from alqg_ros.core.metrics import compute_metrics
 from alqg_ros.core.model import PARAM_NAMES
 from alqg_ros.core.run_record import RunRecord
@@ -40,7 +40,19 @@ import numpy as np
 
 
 #: Adapter kinds compared by default, in table order.
-DEFAULT_ADAPTERS = ('none', 'paper', 'rls', 'oracle')
+DEFAULT_ADAPTERS = ('none', 'paper', 'rls', 'noise_aware', 'supervised', 'joint_ekf', 'oracle')
+
+#: The adapter that is safe by construction (issue 11): the supervisor around noise_aware.
+SAFE_ADAPTER = 'supervised'
+
+#: Adapters whose issue-11 targets the family summary checks: the best shipped one by the
+#: table (noise_aware) and the supervised one.
+TARGET_ADAPTERS = ('noise_aware', SAFE_ADAPTER)
+
+#: Issue 11's targets on every draw of every family: RMS at most these multiples of none's
+#: and of the oracle's.
+TARGET_VS_NONE = 1.02
+TARGET_VS_ORACLE = 1.10
 
 #: Relative accuracy of the "estimates within x % of the truth" time.
 CONVERGENCE_BAND = 0.05
@@ -104,8 +116,8 @@ def with_adapter(scenario: Scenario, kind: str) -> Scenario:
     """
     adapter = scenario.controller.adapter
     options = adapter.options
-    if kind == 'rls' and adapter.kind != 'rls':
-        options = {}  # the file's options belong to another kind; use the rls defaults
+    if kind != adapter.kind:
+        options = {}  # the file's options belong to another kind; use this kind's defaults
     new_adapter = AdapterConfig(kind=kind, gamma=adapter.gamma, bounds=adapter.bounds,
                                 friction_error=adapter.friction_error, options=options)
     make_adapter(new_adapter, scenario.controller.constants)
@@ -354,6 +366,210 @@ def plot_comparison(runs: Mapping[str, Mapping[str, object]], path: Path,
     return path
 
 
+def family_scenarios(name: str) -> List[Scenario]:
+    """
+    Return every draw of one experiment family as a scenario (issue 11).
+
+    A family is a sweep spec (:mod:`alqg_ros.sweep.spec`, docs/sweeps.md) in
+    ``config/families/``: a base scenario, grid axes and seeded random draws. Each run of the
+    spec is one scenario named ``<family>_<run_id>``; the adapter is replaced per run by
+    :func:`compare`.
+
+    Parameters
+    ----------
+    name : str
+        Family name (file stem in ``config/families/``) or a path to a spec.
+
+    Returns
+    -------
+    list of Scenario
+        The draws, in run order.
+
+    Raises
+    ------
+    ScenarioError
+        If the family is unknown or its spec or a draw is invalid.
+
+    """
+    from alqg_ros.experiments.scenario_file import scenario_from_dict
+    from alqg_ros.sweep.sampler import run_inputs
+    from alqg_ros.sweep.spec import load_spec
+    spec = load_spec(_family_path(name))
+    scenarios = []
+    for run_id in range(spec.n_runs):
+        config = run_inputs(spec.design, run_id).config
+        config['name'] = f'{spec.name}_{run_id}'
+        scenarios.append(scenario_from_dict(config, source=f'{spec.source} run {run_id}'))
+    return scenarios
+
+
+def family_names() -> List[str]:
+    """
+    Return the names of the families in ``config/families/`` (first config directory wins).
+
+    Returns
+    -------
+    list of str
+        Sorted file stems.
+
+    """
+    from alqg_ros.experiments.scenario_file import config_dirs
+    names = set()
+    for directory in config_dirs():
+        names.update(path.stem for path in (directory / 'families').glob('*.yaml'))
+    return sorted(names)
+
+
+def _family_path(name: str) -> Path:
+    """Return the spec file of a family name or path (ScenarioError when there is none)."""
+    from alqg_ros.experiments.scenario_file import config_dirs
+    path = Path(name)
+    if path.suffix in ('.yaml', '.yml') and path.is_file():
+        return path
+    for directory in config_dirs():
+        candidate = directory / 'families' / f'{name}.yaml'
+        if candidate.is_file():
+            return candidate
+    raise ScenarioError(f'unknown family {name!r}; expected one of {family_names()} or a '
+                        'path to a sweep spec')
+
+
+def family_summary(result: Mapping[str, Mapping[str, Mapping[str, object]]],
+                   families: Mapping[str, Sequence[str]]) -> Dict[str, Dict[str, Dict]]:
+    """
+    Reduce the runs of each family to worst cases per adapter.
+
+    Parameters
+    ----------
+    result : mapping
+        The output of :func:`compare` over the families' draws (``'none'`` and ``'oracle'``
+        among the adapters).
+    families : mapping of str to sequence of str
+        Family name -> names of its draws in ``result``.
+
+    Returns
+    -------
+    dict
+        ``summary[family][adapter]`` with ``draws``, ``worst_vs_none``, ``worst_vs_oracle``
+        (largest RMS ratios over the draws), ``mean_rms`` and the largest RMS parameter
+        errors ``worst_k_f_error`` and ``worst_k_bw_error`` (relative to nominal).
+
+    """
+    summary: Dict[str, Dict[str, Dict]] = {}
+    for family, draws in families.items():
+        kinds = list(result[draws[0]])
+        rows: Dict[str, Dict] = {}
+        for kind in kinds:
+            vs_none, vs_oracle, rms, k_f, k_bw = [], [], [], [], []
+            for draw in draws:
+                metrics = result[draw][kind]['metrics']
+                none = result[draw]['none']['metrics']['rms_tracking_error']
+                vs_none.append(_ratio(metrics['rms_tracking_error'], none))
+                vs_oracle.append(metrics.get('rms_vs_oracle', float('nan')))
+                rms.append(metrics['rms_tracking_error'])
+                k_f.append(metrics['rms_parameter_error_k_f'])
+                k_bw.append(max(metrics['rms_parameter_error_k_bw_r'],
+                                metrics['rms_parameter_error_k_bw_l']))
+            rows[kind] = {'draws': len(draws), 'worst_vs_none': float(np.nanmax(vs_none)),
+                          'worst_vs_oracle': float(np.nanmax(vs_oracle)),
+                          'mean_rms': float(np.mean(rms)), 'worst_k_f_error': max(k_f),
+                          'worst_k_bw_error': max(k_bw)}
+        summary[family] = rows
+    return summary
+
+
+def family_markdown(summary: Mapping[str, Mapping[str, Mapping[str, float]]]) -> str:
+    """
+    Return the family summary as Markdown: worst ratios to none and to the oracle per adapter.
+
+    Parameters
+    ----------
+    summary : mapping
+        The output of :func:`family_summary`.
+
+    Returns
+    -------
+    str
+        A table with a row per family and a ``worst / none (worst / oracle)`` cell per
+        adapter, then the targets of :data:`TARGET_ADAPTERS`, met or missed per family.
+
+    """
+    kinds = list(next(iter(summary.values()))) if summary else []
+    lines = ['| family | draws | ' + ' | '.join(kinds) + ' |',
+             '| --- | ---: |' + ' ---: |' * len(kinds)]
+    for family, rows in summary.items():
+        draws = next(iter(rows.values()))['draws']
+        cells = [f'{_cell(rows[k]["worst_vs_none"])} ({_cell(rows[k]["worst_vs_oracle"])})'
+                 for k in kinds]
+        lines.append(f'| {family} | {draws} | ' + ' | '.join(cells) + ' |')
+    lines.append('')
+    lines.append('Cells: the largest RMS tracking error over the draws divided by no '
+                 "adaptation's on the same draw (in brackets: by the oracle's).")
+    for target in (k for k in TARGET_ADAPTERS if k in kinds):
+        lines.append('')
+        lines.append(f'Targets of issue 11 for `{target}` (at most {TARGET_VS_NONE}x none '
+                     f'and {TARGET_VS_ORACLE}x the oracle on every draw):')
+        lines.append('')
+        for family, rows in summary.items():
+            row = rows[target]
+            none_ok = row['worst_vs_none'] <= TARGET_VS_NONE
+            oracle_ok = row['worst_vs_oracle'] <= TARGET_VS_ORACLE
+            lines.append(f'- {family}: vs none {_cell(row["worst_vs_none"])} '
+                         f'({"met" if none_ok else "missed"}), vs oracle '
+                         f'{_cell(row["worst_vs_oracle"])} '
+                         f'({"met" if oracle_ok else "missed"}); worst RMS parameter error '
+                         f'k_f {_cell(row["worst_k_f_error"])}, k_bw '
+                         f'{_cell(row["worst_k_bw_error"])} of nominal')
+    return '\n'.join(lines) + '\n'
+
+
+def run_families(names: Sequence[str], adapters: Sequence[str], out: Path) -> int:
+    """
+    Run ``alqg compare --families``: every draw of every family with every adapter.
+
+    Parameters
+    ----------
+    names : sequence of str
+        Family names or spec paths.
+    adapters : sequence of str
+        Adapter kinds; ``'none'`` and ``'oracle'`` are added when missing (the ratios need
+        them).
+    out : pathlib.Path
+        Output directory: ``families.md`` (summary and the per-draw table) and
+        ``families.json``.
+
+    Returns
+    -------
+    int
+        0 on success.
+
+    """
+    from alqg_ros.experiments.outputs import write_json
+    kinds = list(adapters)
+    for needed in ('none', 'oracle'):
+        if needed not in kinds:
+            kinds.insert(0 if needed == 'none' else len(kinds), needed)
+    draws: Dict[str, List[str]] = {}
+    scenarios: List[Scenario] = []
+    for name in names:
+        members = family_scenarios(name)
+        draws[Path(name).stem] = [s.name for s in members]
+        scenarios.extend(members)
+    result = compare(scenarios, kinds, keep_records=False)
+    summary = family_summary(result, draws)
+    text = ('# Experiment families (issue 11)\n\n' + family_markdown(summary)
+            + '\n## Every draw\n\n' + comparison_markdown(result))
+    out.mkdir(parents=True, exist_ok=True)
+    (out / 'families.md').write_text(text, encoding='utf-8')
+    write_json({'adapters': kinds, 'families': draws, 'summary': summary,
+                'draws': {name: {kind: {'metrics': entry['metrics'], 'config': entry['config']}
+                                 for kind, entry in runs.items()}
+                          for name, runs in result.items()}}, out / 'families.json')
+    print(family_markdown(summary), end='')
+    print(f'alqg compare: wrote {out / "families.md"} and families.json')
+    return 0
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """
     Add the options of ``alqg compare`` to ``parser``.
@@ -368,10 +584,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="comma-separated scenario names or paths; 'all' for the paper's "
                              "five, 'every' (default) for every scenario in config/")
     parser.add_argument('--adapters', default=','.join(DEFAULT_ADAPTERS), metavar='KINDS',
-                        help='comma-separated adapter kinds (default: none,paper,rls,oracle)')
+                        help='comma-separated adapter kinds (default: '
+                             + ','.join(DEFAULT_ADAPTERS) + ')')
     parser.add_argument('--out', default='out/compare', metavar='DIR',
                         help='output directory (default: out/compare)')
     parser.add_argument('--no-plots', action='store_true', help='skip the PNG figures')
+    parser.add_argument('--families', default=None, metavar='NAMES|all',
+                        help='run the experiment families of config/families/ (comma-separated '
+                             "names or spec paths, 'all' for every one) instead of the "
+                             'experiments; writes families.md and families.json')
 
 
 def _parse_adapters(text: str) -> List[str]:
@@ -406,6 +627,11 @@ def run(args: argparse.Namespace) -> int:
     from alqg_ros.experiments.scenario_file import resolve_scenarios, scenario_names
     try:
         adapters = _parse_adapters(args.adapters)
+        families = getattr(args, 'families', None)
+        if families:
+            names = family_names() if families == 'all' else [
+                name for name in families.split(',') if name]
+            return run_families(names, adapters, Path(args.out))
         selection = args.experiments
         if selection == 'every':
             selection = ','.join(scenario_names())

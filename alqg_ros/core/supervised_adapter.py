@@ -40,9 +40,6 @@ from alqg_ros.core.model import DEFAULT_CONSTANTS, N_INPUTS, N_PARAMS, N_STATES,
 import numpy as np
 
 
-#: Fewest steps of data before the first decision (the window fills up to ``window`` after).
-MIN_WINDOW = 10
-
 #: Adapter kinds that cannot be supervised (nothing to supervise, or the supervisor itself).
 UNSUPERVISABLE = ('supervised', 'none')
 
@@ -63,7 +60,14 @@ class SupervisorOptions:
         Steps over which the two models' predictions are compared, >= 10. Default 30
         (30 ms at 1 ms: two motor time constants, a quarter period of a 10 Hz variation).
     decision_period : int
-        Steps between two decisions, in ``[1, window]``. Default 5.
+        Steps between two decisions once the window is full, in ``[1, window]``. Default 5.
+    min_window : int
+        Steps of data before the first decision, in ``[2, window]``; until the window is full
+        the supervisor decides at every step on the data it has. Default 2: a far-off initial
+        model can drive the wheels to many times the set-point within 10 ms (the
+        ``high_start`` family), so waiting for a full window costs more than an early
+        decision on little data, which the fallback to ``theta0`` can undo (docs/adapters.md
+        gives the trade-off against 10x sensor noise, measured).
     margin : float
         Relative improvement of the cost required to accept, in ``[0, 1)``. Default 0.02.
 
@@ -73,6 +77,7 @@ class SupervisorOptions:
     inner_options: Mapping[str, object] = field(default_factory=dict)
     window: int = 30
     decision_period: int = 5
+    min_window: int = 2
     margin: float = 0.02
 
     def __post_init__(self) -> None:
@@ -83,16 +88,17 @@ class SupervisorOptions:
         if not isinstance(self.inner_options, Mapping):
             raise InputTypeError(f'supervised inner_options must be a mapping, '
                                  f'got {type(self.inner_options).__name__}')
-        for name, low in (('window', 10), ('decision_period', 1)):
+        for name, low in (('window', 10), ('decision_period', 1), ('min_window', 2)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or (
                     value < low):
                 raise ParameterError(f'supervised {name} must be an integer >= {low}, '
                                      f'got {value!r}')
             object.__setattr__(self, name, int(value))
-        if self.decision_period > self.window:
-            raise ParameterError(f'supervised decision_period must be <= window '
-                                 f'({self.window}), got {self.decision_period}')
+        for name in ('decision_period', 'min_window'):
+            if getattr(self, name) > self.window:
+                raise ParameterError(f'supervised {name} must be <= window ({self.window}), '
+                                     f'got {getattr(self, name)}')
         margin = self.margin
         if isinstance(margin, bool) or not isinstance(margin, (int, float)) or not (
                 math.isfinite(margin) and 0.0 <= margin < 1.0):
@@ -302,7 +308,8 @@ class SupervisedAdapter:
         self._remember(data)
         options = self.options
         length = min(self._filled, options.window)
-        if length >= MIN_WINDOW and data.k % options.decision_period == 0:
+        filling = length < options.window
+        if length >= options.min_window and (filling or data.k % options.decision_period == 0):
             self._decide(data.dt, length)
         return AdapterOutput(theta=self._in_use.copy(), at_lower=proposal.at_lower,
                              at_upper=proposal.at_upper)
