@@ -2,7 +2,8 @@
 Benchmark: per-step cost of each adapter and of the whole controller step (adapter + gains).
 
 Run from the repository root as ``python benchmarks/bench_adapters.py`` (``--help`` for
-options). For each adapter kind (none, paper, rls, oracle) and each experiment (the paper's
+options). For each adapter kind (none, paper, rls, noise_aware, supervised, joint_ekf,
+oracle) and each experiment (the paper's
 ``adapted`` start with constant truth, and ``time_varying``, where every step changes the
 model), the closed loop of :func:`alqg_ros.core.simulation.run_offline` is reproduced and
 timed with ``time.perf_counter``:
@@ -88,13 +89,14 @@ def main(argv=None):
     """Run the benchmark and print the table."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[1])
     parser.add_argument('--steps', type=int, default=1000, help='steps per run (default 1000)')
-    parser.add_argument('--adapters', default='none,paper,rls,oracle')
+    parser.add_argument('--adapters',
+                        default='none,paper,rls,noise_aware,supervised,joint_ekf,oracle')
     parser.add_argument('--experiments', default='adapted,time_varying')
     parser.add_argument('--integral', action='store_true', help='also with integral action')
     args = parser.parse_args(argv)
     print('isolated update, best of 5 x 5000 calls: ' + ', '.join(
         f'{kind} {1e6 * _isolated(kind):.1f} us' for kind in args.adapters.split(',')))
-    print(f'{"experiment":14s} {"adapter":8s} {"integral":8s} | adapter us: mean      p50'
+    print(f'{"experiment":14s} {"adapter":11s} {"integral":8s} | adapter us: mean      p50'
           f'      p99 | step us: mean      p50      p99 | first step ms')
     for name in args.experiments.split(','):
         base = load_scenario(name)
@@ -106,7 +108,7 @@ def main(argv=None):
                     scenario = dataclasses.replace(scenario, controller=dataclasses.replace(
                         scenario.controller, integral_action=True))
                 adapter_t, step_t, first = _time_run(scenario, args.steps)
-                print(f'{name:14s} {kind:8s} {str(integral):8s} | {_figures(adapter_t)} | '
+                print(f'{name:14s} {kind:11s} {str(integral):8s} | {_figures(adapter_t)} | '
                       f'{_figures(step_t)} | {1e3 * first:8.2f}')
     return 0
 

@@ -1,12 +1,15 @@
 """Tests of observer_measurement (issue 11): eq. 1.19 with y held or y(t) = x(t)."""
 
 import dataclasses
+import json
 
+from alqg_ros.cli.main import main
 from alqg_ros.core.adapters import AdapterConfig
 from alqg_ros.core.controller_config import ControllerConfig
 from alqg_ros.core.errors import ParameterError
 from alqg_ros.core.metrics import compute_metrics
 from alqg_ros.core.simulation import run_offline
+from alqg_ros.experiments import paths
 from alqg_ros.experiments.scenario_file import load_scenario
 import numpy as np
 import pytest
@@ -43,3 +46,11 @@ def test_continuous_reading_keeps_the_papers_adapter_at_the_truth():
     np.testing.assert_allclose(record.theta_hat[-1], record.theta_true[-1], rtol=1e-12)
     held = run_offline(_known('held', kind='paper'))
     assert abs(held.theta_hat[-1, 0] / held.theta_true[-1, 0] - 1.0) > 1e-4
+
+
+def test_sim_runs_the_papers_table_under_the_continuous_reading(tmp_path):
+    out = tmp_path / 'continuous'
+    assert main(['sim', '--scenario', 'known', '--out', str(out), '--no-plots',
+                 '--observer-measurement', 'continuous']) == 0
+    metrics = json.loads((out / paths.METRICS_JSON).read_text())['known']
+    assert metrics['rms_estimation_error_rates'] < 1e-12

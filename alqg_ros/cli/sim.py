@@ -13,6 +13,7 @@ Examples
 """
 
 import argparse
+import dataclasses
 import sys
 from typing import Dict, List
 
@@ -55,6 +56,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--no-plots', action='store_true', help='skip the PNG figures')
     parser.add_argument('--progress', choices=('auto', 'always', 'never'), default='auto',
                         help='progress bar on long runs: auto (terminal only), always, never')
+    parser.add_argument('--observer-measurement', choices=('held', 'continuous'), default=None,
+                        help="override every scenario's controller.observer_measurement: held "
+                             'y_k, or continuous y(t) = x(t) in eq. 1.19 (docs/reproduction.md)')
     add_bound_warning_argument(parser)
 
 
@@ -87,9 +91,15 @@ def _selected_scenarios(args: argparse.Namespace) -> List[Scenario]:
     if (from_sweep is None) != (row is None):
         raise ScenarioError('--from-sweep DIR and --row RUN_ID go together')
     if from_sweep is None:
-        return resolve_scenarios(args.scenario)
-    from alqg_ros.sweep.table import row_scenario
-    return [row_scenario(from_sweep, row)]
+        scenarios = resolve_scenarios(args.scenario)
+    else:
+        from alqg_ros.sweep.table import row_scenario
+        scenarios = [row_scenario(from_sweep, row)]
+    measurement = getattr(args, 'observer_measurement', None)
+    if measurement is not None:
+        scenarios = [dataclasses.replace(s, controller=dataclasses.replace(
+            s.controller, observer_measurement=measurement)) for s in scenarios]
+    return scenarios
 
 
 def run(args: argparse.Namespace) -> int:
