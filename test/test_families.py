@@ -68,3 +68,4 @@ def test_families_command_writes_the_summary(tmp_path):
     data = json.loads((tmp_path / 'families.json').read_text())
     assert data['families']['control_periods'] == [f'control_periods_{i}' for i in range(4)]
     assert data['summary']['control_periods']['oracle']['worst_vs_oracle'] == 1.0
+    assert data['draws']['control_periods_0']['config']['dt'] == 0.0005

@@ -536,7 +536,8 @@ def run_families(names: Sequence[str], adapters: Sequence[str], out: Path) -> in
         them).
     out : pathlib.Path
         Output directory: ``families.md`` (summary and the per-draw table) and
-        ``families.json``.
+        ``families.json`` (the summary, and per draw its configuration, with the adapter of
+        the ``'none'`` run, and every adapter's metrics).
 
     Returns
     -------
@@ -562,8 +563,9 @@ def run_families(names: Sequence[str], adapters: Sequence[str], out: Path) -> in
     out.mkdir(parents=True, exist_ok=True)
     (out / 'families.md').write_text(text, encoding='utf-8')
     write_json({'adapters': kinds, 'families': draws, 'summary': summary,
-                'draws': {name: {kind: {'metrics': entry['metrics'], 'config': entry['config']}
-                                 for kind, entry in runs.items()}
+                'draws': {name: {'config': runs['none']['config'],
+                                 'metrics': {kind: entry['metrics']
+                                             for kind, entry in runs.items()}}
                           for name, runs in result.items()}}, out / 'families.json')
     print(family_markdown(summary), end='')
     print(f'alqg compare: wrote {out / "families.md"} and families.json')
