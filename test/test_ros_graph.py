@@ -73,10 +73,13 @@ def test_full_lockstep_run_equals_the_offline_run():
 
 @pytest.mark.parametrize('name, adapter', [
     ('step_change', 'rls'), ('voltage_limit', 'rls'), ('time_varying', 'oracle'),
-    ('adapted_integral', 'paper')])
+    ('adapted_integral', 'paper'), ('sensor_noise', 'supervised'),
+    ('time_varying', 'joint_ekf')])
 def test_issue5_experiments_run_through_the_graph_as_offline(name, adapter):
     # The issue-5 options (RLS, oracle from the ground truth, integral action, voltage limit)
-    # cross the parameter mapping and DDS unchanged. step_change switches at 0.5 s: run past it.
+    # and the issue-11 adapters (supervised noise_aware, joint_ekf: the node passes its W to
+    # them as the offline runner does) cross the parameter mapping and DDS unchanged.
+    # step_change switches at 0.5 s: run past it.
     scenario = _scenario(name, 0.55 if name == 'step_change' else 0.1, adapter)
     offline = run_offline(scenario)
     with ros_graph('events') as graph:
