@@ -26,11 +26,13 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
 from alqg_ros.core.errors import ParameterError
 from alqg_ros.core.model import DEFAULT_CONSTANTS, NOMINAL_THETA, RobotConstants
+from alqg_ros.ros.joint_names import (DEFAULT_LEFT_WHEEL_NAMES, DEFAULT_RIGHT_WHEEL_NAMES,
+                                      WheelJoints)
 import numpy as np
 
 
 #: Parameter kinds and the Python types a value of that kind may have.
-KINDS = ('double', 'double_array', 'integer', 'string', 'bool')
+KINDS = ('double', 'double_array', 'integer', 'string', 'string_array', 'bool')
 
 #: The paper's 'adapted' experiment (section 2.3): model k_f = 0.1, k_bw = 2 pi.
 ADAPTED_THETA0 = (0.1, 2.0 * math.pi, 2.0 * math.pi)
@@ -88,7 +90,8 @@ class ParamSpec:
         if self.choices:
             return 'one of ' + ', '.join(self.choices)
         text = {'double': 'a double', 'double_array': 'a list of doubles',
-                'integer': 'an integer', 'string': 'a string', 'bool': 'true or false'}[
+                'integer': 'an integer', 'string': 'a string',
+                'string_array': 'a list of non-empty strings', 'bool': 'true or false'}[
                     self.kind]
         if self.length is not None:
             text += f' of length {self.length}'
@@ -120,6 +123,12 @@ def check_value(spec: ParamSpec, value: Any) -> Optional[str]:
     found = f'got {value!r} ({type(value).__name__})'
     if spec.kind == 'bool':
         return None if isinstance(value, bool) else f'expected true or false, {found}'
+    if spec.kind == 'string_array':
+        if isinstance(value, str) or not all(isinstance(v, str) and v for v in _items(value)):
+            return f'expected {spec.range_text()}, {found}'
+        if spec.length is not None and len(list(value)) != spec.length:
+            return f'expected {spec.range_text()}, got {len(list(value))} values'
+        return None
     if spec.kind == 'string':
         if not isinstance(value, str):
             return f'expected {spec.range_text()}, {found}'
@@ -156,6 +165,50 @@ def check_value(spec: ParamSpec, value: Any) -> Optional[str]:
         if below or above:
             return f'expected {spec.range_text()}, {found}'
     return None
+
+
+def _items(value: Any) -> List[Any]:
+    """Return the entries of an array value, or a list that fails the entry checks."""
+    try:
+        return list(value)
+    except TypeError:
+        return [None]
+
+
+def _joint_specs() -> List[ParamSpec]:
+    """Return the wheel joint names, as diff_drive_controller names them (every node)."""
+    return [
+        ParamSpec('right_wheel_names', 'string_array', list(DEFAULT_RIGHT_WHEEL_NAMES),
+                  'joint name of the right wheel in JointState messages (one: the model has '
+                  'one motor per side); read by name in any order, other joints ignored',
+                  length=1),
+        ParamSpec('left_wheel_names', 'string_array', list(DEFAULT_LEFT_WHEEL_NAMES),
+                  'joint name of the left wheel in JointState messages', length=1),
+    ]
+
+
+def wheel_joints(values: Mapping[str, Any]) -> WheelJoints:
+    """
+    Build the wheel joint names from ``right_wheel_names`` / ``left_wheel_names``.
+
+    Parameters
+    ----------
+    values : mapping
+        Parameter values of any node (the defaults where they lack the two names).
+
+    Returns
+    -------
+    WheelJoints
+        The names.
+
+    Raises
+    ------
+    ParameterError
+        If both sides name the same joint.
+
+    """
+    return WheelJoints(list(values.get('right_wheel_names', DEFAULT_RIGHT_WHEEL_NAMES)),
+                       list(values.get('left_wheel_names', DEFAULT_LEFT_WHEEL_NAMES)))
 
 
 def _robot_specs() -> List[ParamSpec]:
@@ -281,8 +334,9 @@ def _dt_spec() -> ParamSpec:
 #: Parameters of the plant node.
 PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     _dt_spec(),
-    ParamSpec('duration', 'double', 1.0,
-              'run length in s (N = round(duration / dt) steps); 0 runs until stopped',
+    ParamSpec('duration', 'double', 0.0,
+              'run length in s (N = round(duration / dt) steps); 0 (the default of a plant '
+              'started by hand) runs until stopped; alqg run sets the scenario duration',
               0.0, 1e7),
     ParamSpec('mode', 'string', 'lockstep',
               'lockstep: advance when the command of the step arrived (sim time); realtime: '
@@ -328,6 +382,13 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     ParamSpec('expected_subscribers', 'integer', 1,
               'joint_states subscribers (controller, monitor, recorder) to wait for before '
               'step 0', 0, 1000),
+    ParamSpec('wait_for_subscribers', 'string', '',
+              'comma-separated node names (a recorder, a monitor) that must subscribe to every '
+              'topic of the run before step 0, so that they see all of it'),
+    ParamSpec('subscribers_settle_time', 'double', 0.5,
+              'with wait_for_subscribers: wall-clock s the named readers must have been in the '
+              'graph before step 0 (the controller and reference writers match them only a '
+              'moment after the plant sees them)', 0.0, 60.0),
     ParamSpec('expected_truth_subscribers', 'integer', 0,
               'ground-truth and /clock subscribers (monitor, recorder) to wait for before '
               'step 0', 0, 1000),
@@ -340,6 +401,12 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     ParamSpec('diagnostics_period', 'integer', 100,
               'publish the plant status on /diagnostics every this many steps', 1, 10 ** 9,
               dynamic=True),
+    ParamSpec('measurement_resend_period', 'double', 0.5,
+              'wall-clock s a step waits for its command before the plant publishes its '
+              'measurement again for a controller that matched during the wait (then every '
+              'period), so that a restarted controller takes over; 0 never re-publishes',
+              0.0, 3600.0,
+              dynamic=True),
     ParamSpec('diagnostics_window', 'double', 1.0,
               'sim s after a rejected or missed command during which /diagnostics stays WARN '
               '(counters stay cumulative; the level returns to OK after it)', 0.0, 1e7,
@@ -349,7 +416,7 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               0.0, 3600.0, low_open=True),
     ParamSpec('exit_when_done', 'bool', True,
               'whether the plant process exits after the last step (duration > 0)'),
-] + _robot_specs() + _plant_kind_specs())
+] + _robot_specs() + _joint_specs() + _plant_kind_specs())
 
 #: Parameters of the controller node.
 CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
@@ -420,7 +487,7 @@ CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     ParamSpec('max_torque', 'double', 1e4,
               'measured torques larger than this (N m) are rejected as absurd', 0.0, 1e12,
               low_open=True, dynamic=True),
-] + _robot_specs())
+] + _robot_specs() + _joint_specs())
 
 #: Parameters of the reference node.
 REFERENCE_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
@@ -445,7 +512,7 @@ REFERENCE_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               0.0, 1e6, low_open=True, dynamic=True),
     ParamSpec('max_angular', 'double', 50.0, 'largest accepted cmd_vel angular.z in rad/s',
               0.0, 1e6, low_open=True, dynamic=True),
-] + _robot_specs())
+] + _robot_specs() + _joint_specs())
 
 #: Node name -> its parameter table.
 NODE_PARAMETERS: Dict[str, Tuple[ParamSpec, ...]] = {
@@ -572,6 +639,7 @@ def declare_node_parameters(node: Any, specs: Sequence[ParamSpec],
              'double_array': ParameterType.PARAMETER_DOUBLE_ARRAY,
              'integer': ParameterType.PARAMETER_INTEGER,
              'string': ParameterType.PARAMETER_STRING,
+             'string_array': ParameterType.PARAMETER_STRING_ARRAY,
              'bool': ParameterType.PARAMETER_BOOL}
     table = spec_map(specs)
     values = {}
@@ -597,6 +665,8 @@ def declare_node_parameters(node: Any, specs: Sequence[ParamSpec],
             raise refused from error
         if spec.kind == 'double_array':
             value = [float(v) for v in value]
+        elif spec.kind == 'string_array':
+            value = list(value)
         reason = check_value(spec, value)
         if reason is not None:
             refused = ParameterError(f'node {node.get_fully_qualified_name()!r}: parameter '
@@ -614,6 +684,8 @@ def declare_node_parameters(node: Any, specs: Sequence[ParamSpec],
             value = parameter.value
             if spec.kind == 'double_array' and value is not None:
                 value = [float(v) for v in value]
+            elif spec.kind == 'string_array' and value is not None:
+                value = list(value)
             reason = check_value(spec, value)
             if reason is not None:
                 return SetParametersResult(successful=False,
