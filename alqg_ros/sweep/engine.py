@@ -39,6 +39,24 @@ TARGET_TASK_SECONDS = 2.0
 #: At least this many batches per worker thread, for the balance at the end of a sweep.
 BATCHES_PER_THREAD = 4
 
+#: Modules every worker imports when it starts (``dask worker --preload`` does the same on a
+#: cluster): the import of numpy, scipy and the core then belongs to the cluster's start, not
+#: to the first task.
+WORKER_PRELOAD = ('alqg_ros.sweep.runner',)
+#: Dask settings of the clusters this module starts (and of its client), against the periodic
+#: work that competes with the runs for the cores (measured here: an idle LocalCluster of one
+#: worker cost its client process 24 ms of CPU per second with Dask's defaults, 10 with
+#: these). No dashboard (bokeh is not installed), so the statistical profiler, which interrupts
+#: the task thread every 10 ms to sample its stack, serves nobody; the event-loop tick and the
+#: system monitor run less often; work stealing is off (equal tasks on one thread per worker
+#: are balanced by the scheduler's queue). A ``dask worker`` of a running cluster takes the
+#: same from ``DASK_DISTRIBUTED__...`` environment variables (docs/sweeps.md).
+QUIET_CLUSTER = {
+    'distributed.worker.profile.enabled': False,
+    'distributed.admin.tick.interval': '1s',
+    'distributed.admin.system-monitor.interval': '5s',
+    'distributed.scheduler.work-stealing': False,
+}
 #: ``progress(done, total)`` after every written batch.
 ProgressCallback = Callable[[int, int], None]
 PathLike = Union[str, os.PathLike]
@@ -69,6 +87,9 @@ class SweepOutcome:
         Worker threads of the cluster.
     seconds : float
         Wall time of the computing part (from the cluster being ready to the last batch).
+    client_cpu_seconds : float
+        CPU time of this process over the same part (the client, the Parquet writes and, with
+        a LocalCluster, the scheduler): what the engine costs beside the runs.
 
     """
 
@@ -81,6 +102,7 @@ class SweepOutcome:
     batch_size: int
     workers: int
     seconds: float
+    client_cpu_seconds: float = 0.0
 
     @property
     def complete(self) -> bool:
@@ -180,13 +202,16 @@ def _measured_batch_size(rows: List[dict], remaining: int, threads: int, target:
 
 def _client(scheduler: Optional[str], workers: Optional[int]) -> Any:
     """Connect to a running scheduler, or start a LocalCluster of process workers."""
+    import dask
     from dask.distributed import Client, LocalCluster
-    if scheduler:
-        return Client(scheduler, timeout='30s')
-    count = workers if workers else (os.cpu_count() or 1)
-    cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
-    return Client(cluster)
+    with dask.config.set(QUIET_CLUSTER):
+        if scheduler:
+            return Client(scheduler, timeout='30s')
+        count = workers if workers else (os.cpu_count() or 1)
+        cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR,
+                               preload=list(WORKER_PRELOAD))
+        return Client(cluster)
 
 
 def _close(client: Any) -> None:
@@ -254,7 +279,7 @@ def run_sweep(spec: SweepSpec, out_dir: PathLike, scheduler: Optional[str] = Non
         written: Set[int] = set()
         failed: List[str] = []
         threads = 0
-        seconds = 0.0
+        seconds = client_cpu = 0.0
         if remaining:
             client = _client(scheduler, workers)
             futures: List[Any] = []
@@ -264,6 +289,7 @@ def run_sweep(spec: SweepSpec, out_dir: PathLike, scheduler: Optional[str] = Non
                     progress(skipped, spec.n_runs)
                 task = BatchTask(design=spec.design, failure=spec.failure, session=session)
                 started = time.perf_counter()
+                cpu_started = time.process_time()
                 counter = iter(range(sys.maxsize))
                 queue = as_completed()
 
@@ -303,6 +329,7 @@ def run_sweep(spec: SweepSpec, out_dir: PathLike, scheduler: Optional[str] = Non
                             submit(ids)
                         todo = []
                 seconds = time.perf_counter() - started
+                client_cpu = time.process_time() - cpu_started
             except KeyboardInterrupt:
                 log(f'interrupted: {len(written)} runs written this session; the same command '
                     'resumes')
@@ -318,4 +345,4 @@ def run_sweep(spec: SweepSpec, out_dir: PathLike, scheduler: Optional[str] = Non
         log(f'a task failed for good: {text}')
     return SweepOutcome(out_dir=directory, table=table, n_runs=spec.n_runs, skipped=skipped,
                         ran=len(written), missing=missing, batch_size=chosen, workers=threads,
-                        seconds=seconds)
+                        seconds=seconds, client_cpu_seconds=client_cpu)
