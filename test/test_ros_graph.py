@@ -6,6 +6,7 @@ import time
 from alqg_ros.core.simulation import run_offline
 from alqg_ros.experiments.scenario_file import load_scenario
 from alqg_ros.ros.controller_node import ControllerNode
+from alqg_ros.ros.conversions import diagnostic_values
 from alqg_ros.ros.graph_monitor import GraphMonitor
 from alqg_ros.ros.parameters import scenario_parameters
 from alqg_ros.ros.plant_node import PlantNode
@@ -87,7 +88,14 @@ def test_issue5_experiments_run_through_the_graph_as_offline(name, adapter):
         assert graph.spin_until(lambda: plant.done and monitor.is_complete(scenario.n_steps),
                                 timeout=60.0)
         record = monitor.build_record(scenario.n_steps)
+        params = monitor.last_params
     _assert_equal_to_offline(record, offline)
+    if adapter == 'supervised':  # issue 11: the supervisor's decisions are in /alqg/params
+        values = diagnostic_values(params)
+        accepted = sum(offline.meta['supervisor_accepted'])
+        assert 0 < int(values['supervisor_accepts']) <= accepted
+        assert int(values['supervisor_refusals']) <= sum(offline.meta['supervisor_refused'])
+        assert 'supervisor_refusals_k_bw_l' in values
 
 
 @pytest.mark.parametrize('name, executor', [
