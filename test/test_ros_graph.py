@@ -6,6 +6,7 @@ import time
 from alqg_ros.core.simulation import run_offline
 from alqg_ros.experiments.scenario_file import load_scenario
 from alqg_ros.ros.controller_node import ControllerNode
+from alqg_ros.ros.conversions import diagnostic_values
 from alqg_ros.ros.graph_monitor import GraphMonitor
 from alqg_ros.ros.parameters import scenario_parameters
 from alqg_ros.ros.plant_node import PlantNode
@@ -73,10 +74,13 @@ def test_full_lockstep_run_equals_the_offline_run():
 
 @pytest.mark.parametrize('name, adapter', [
     ('step_change', 'rls'), ('voltage_limit', 'rls'), ('time_varying', 'oracle'),
-    ('adapted_integral', 'paper')])
+    ('adapted_integral', 'paper'), ('sensor_noise', 'supervised'),
+    ('time_varying', 'joint_ekf')])
 def test_issue5_experiments_run_through_the_graph_as_offline(name, adapter):
     # The issue-5 options (RLS, oracle from the ground truth, integral action, voltage limit)
-    # cross the parameter mapping and DDS unchanged. step_change switches at 0.5 s: run past it.
+    # and the issue-11 adapters (supervised noise_aware, joint_ekf: the node passes its W to
+    # them as the offline runner does) cross the parameter mapping and DDS unchanged.
+    # step_change switches at 0.5 s: run past it.
     scenario = _scenario(name, 0.55 if name == 'step_change' else 0.1, adapter)
     offline = run_offline(scenario)
     with ros_graph('events') as graph:
@@ -84,7 +88,14 @@ def test_issue5_experiments_run_through_the_graph_as_offline(name, adapter):
         assert graph.spin_until(lambda: plant.done and monitor.is_complete(scenario.n_steps),
                                 timeout=60.0)
         record = monitor.build_record(scenario.n_steps)
+        params = monitor.last_params
     _assert_equal_to_offline(record, offline)
+    if adapter == 'supervised':  # issue 11: the supervisor's decisions are in /alqg/params
+        values = diagnostic_values(params)
+        accepted = sum(offline.meta['supervisor_accepted'])
+        assert 0 < int(values['supervisor_accepts']) <= accepted
+        assert int(values['supervisor_refusals']) <= sum(offline.meta['supervisor_refused'])
+        assert 'supervisor_refusals_k_bw_l' in values
 
 
 @pytest.mark.parametrize('name, executor', [
