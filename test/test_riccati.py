@@ -8,7 +8,7 @@ from alqg_ros.core.errors import ShapeError
 from alqg_ros.core.model import system_matrices
 from alqg_ros.core.riccati import CareSolution, solve_care, WarmCareSolver
 import control
-from hypothesis import given, settings, strategies as st
+from hypothesis import example, given, settings, strategies as st
 import numpy as np
 import pytest
 import scipy.linalg
@@ -200,6 +200,9 @@ thetas = st.tuples(log_kf, log_kbw, log_kbw).map(lambda t: [10.0 ** v for v in t
 @settings(max_examples=60, deadline=None)
 @given(theta=thetas, step=st.floats(min_value=-0.01, max_value=0.01),
        kalman=st.booleans(), history=st.integers(min_value=1, max_value=3))
+# Found by hypothesis: Newton's predicted error met its tolerance, the residual (1.4e-10) did
+# not, and the warm solver fell back until it learnt to polish such an iterate.
+@example(theta=[1.0, 1.0, 316.0], step=0.01, kalman=False, history=1)
 def test_property_verified_and_warm_equals_cold(theta, step, kalman, history):
     build = paper_kalman if kalman else paper_lqr
     a, b, q, r = build(theta)

@@ -719,6 +719,8 @@ def solve_care(a: ArrayLike, b: ArrayLike, q: ArrayLike, r: ArrayLike, *,
 #: ``[X_k-1, X_k-2, X_k-3]``: ``X_k-1``, ``2 X_k-1 - X_k-2``, ``3 X_k-1 - 3 X_k-2 + X_k-3``.
 #: Solves between two reviews of the extrapolation order while one Newton step suffices.
 _ORDER_REVIEW_PERIOD = 16
+#: Extra Newton-Kleinman steps for a warm iterate whose residual misses the tolerance.
+_POLISH_ITERATIONS = 2
 _EXTRAPOLATION = np.array([[1.0, 0.0, 0.0], [2.0, -1.0, 0.0], [3.0, -3.0, 1.0]])
 
 
@@ -883,8 +885,20 @@ class WarmCareSolver:
             iterations += its
             if x is None:
                 continue
-            x, res, why = _verify(a, g, self._q, x, iterate=True, q_norm=self._q_norm,
+            candidate = x
+            x, res, why = _verify(a, g, self._q, candidate, iterate=True, q_norm=self._q_norm,
                                   definite=definite)
+            if x is None and math.isfinite(res) and res > RESIDUAL_TOLERANCE:
+                # Newton's predicted error met its tolerance but the residual did not (an
+                # ill-conditioned model, e.g. one bandwidth 300 times the other): polish with
+                # up to _POLISH_ITERATIONS more steps (to the step floor) before leaving the
+                # warm path. Only runs that would otherwise fall back take this branch.
+                polished, its, why, _, _ = _newton(
+                    a, g, self._q, candidate, _POLISH_ITERATIONS, 0.0, False, None)
+                iterations += its
+                if polished is not None:
+                    x, res, why = _verify(a, g, self._q, polished, iterate=True,
+                                          q_norm=self._q_norm)
             if x is None:
                 continue
             self._since_choice += 1
