@@ -202,3 +202,13 @@ def test_coulomb_friction_and_stiction_hold_a_wheel_below_their_torque():
     assert turned(coulomb=0.1) == pytest.approx(held, rel=0.05)  # held: the creep only
     assert turned(coulomb=0.005) > 0.5 * free            # below it the wheels turn
     assert turned(coulomb=0.005, stiction=0.03) < 0.2 * free  # breakaway above: held
+
+
+def test_a_diverging_mujoco_run_raises_and_leaves_no_log_file(tmp_path, monkeypatch, caplog):
+    monkeypatch.chdir(tmp_path)
+    plant = _mujoco(friction=1.0)
+    with pytest.raises(ParameterError, match='diverged'):
+        for _ in range(2000):
+            plant.step([1e7, -1e7])  # far above traction: the wheels spin up without bound
+    assert not (tmp_path / 'MUJOCO_LOG.TXT').exists()
+    assert any('MuJoCo:' in record.getMessage() for record in caplog.records)

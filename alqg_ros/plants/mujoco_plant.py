@@ -16,8 +16,13 @@ scenario's noise is on, drawn as by the model plant).
 
 Before step 0 the robot settles at rest on its contacts for ``settle_time``; then the wheel
 rates of ``x0`` are set with the chassis moving as rolling without slip requires.
+
+MuJoCo's own warnings go to the Python logger ``alqg_ros.plants.mujoco`` instead of MuJoCo's
+default, which appends them to ``MUJOCO_LOG.TXT`` in the working directory; a divergence is
+raised as an error in any case.
 """
 
+import logging
 import math
 from typing import Any, Dict, Optional, Tuple
 
@@ -28,6 +33,14 @@ from alqg_ros.core.timebase import step_time
 from alqg_ros.core.validation import ArrayLike, as_array
 from alqg_ros.plants.mjcf import robot_mjcf, WHEEL_JOINTS
 import numpy as np
+
+
+_LOGGER = logging.getLogger('alqg_ros.plants.mujoco')
+
+
+def _log_mujoco_warning(message: str) -> None:
+    """Pass one MuJoCo warning to the Python logger."""
+    _LOGGER.warning('MuJoCo: %s', message.strip())
 
 
 class MujocoPlant:
@@ -58,6 +71,8 @@ class MujocoPlant:
             raise ParameterError('the mujoco plant simulates a stable motor: '
                                  'constants.bandwidth_sign must be -1.0 (eq. 1.9)')
         self._mujoco = mujoco
+        if mujoco.get_mju_user_warning() is not _log_mujoco_warning:
+            mujoco.set_mju_user_warning(_log_mujoco_warning)
         self._bad_qacc = int(mujoco.mjtWarning.mjWARN_BADQACC)
         self._config = config
         options = config.options_dict
