@@ -22,7 +22,7 @@ from alqg_ros.core.metrics import compute_metrics, METRIC_DEFINITIONS
 from alqg_ros.core.simulation import run_offline
 from alqg_ros.experiments import paths
 from alqg_ros.experiments.scenario_file import scenario_from_dict
-from alqg_ros.sweep.engine import choose_batch_size, chunks
+from alqg_ros.sweep.engine import choose_batch_size, chunks, guided_chunks
 from alqg_ros.sweep.figures import write_figures
 from alqg_ros.sweep.runner import BatchTask, classify, run_batch
 from alqg_ros.sweep.sampler import run_inputs
@@ -118,6 +118,9 @@ def test_batch_size_follows_the_measured_cost_and_keeps_the_balance():
         with pytest.raises(ParameterError, match='run_seconds'):
             choose_batch_size(bad, 10, 1)
     assert list(chunks([1, 2, 3, 4, 5], 2)) == [[1, 2], [3, 4], [5]]
+    guided = list(guided_chunks(list(range(58)), 8, 2))
+    assert [len(batch) for batch in guided] == [8, 8, 8, 8, 7, 5, 4, 3, 2, 2, 1, 1, 1]
+    assert sum(guided, []) == list(range(58))
 
 
 def test_classify_by_the_failure_rule():

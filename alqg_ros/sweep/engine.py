@@ -189,6 +189,39 @@ def chunks(ids: Sequence[int], size: int) -> Iterator[List[int]]:
         yield list(ids[start:start + size])
 
 
+def guided_chunks(ids: Sequence[int], size: int, threads: int) -> Iterator[List[int]]:
+    """
+    Split run ids into batches of ``size`` that shrink towards the end (guided scheduling).
+
+    Each batch holds ``min(size, ceil(left / (2 threads)))`` runs, where ``left`` is the
+    number of runs not yet in a batch: the long middle of a sweep runs in batches of
+    ``size``, and the last ones get smaller and smaller, so that when the runs run out no
+    worker is still busy with a whole batch while the others wait. Dask starts tasks in the
+    order of submission, so the small batches run last.
+
+    Parameters
+    ----------
+    ids : sequence of int
+        Run ids.
+    size : int
+        Largest batch (>= 1).
+    threads : int
+        Worker threads (>= 1).
+
+    Yields
+    ------
+    list of int
+        Consecutive batches covering ``ids`` in order.
+
+    """
+    start = 0
+    while start < len(ids):
+        left = len(ids) - start
+        count = max(1, min(size, math.ceil(left / (2 * threads))))
+        yield list(ids[start:start + count])
+        start += count
+
+
 def _measured_batch_size(rows: List[dict], remaining: int, threads: int, target: float,
                          log: Callable[[str], None]) -> int:
     """Batch size from the probe's rows (or for balance alone when the probe task failed)."""
@@ -301,7 +334,7 @@ def run_sweep(spec: SweepSpec, out_dir: PathLike, scheduler: Optional[str] = Non
 
                 if fixed:
                     todo: List[int] = []
-                    for ids in chunks(remaining, fixed):
+                    for ids in chunks(remaining, fixed):   # exactly the size asked for
                         submit(ids)
                 else:
                     probes = remaining[:threads]
@@ -325,7 +358,7 @@ def run_sweep(spec: SweepSpec, out_dir: PathLike, scheduler: Optional[str] = Non
                     if todo:
                         chosen = _measured_batch_size(rows, len(todo), threads,
                                                       target_task_seconds, log)
-                        for ids in chunks(todo, chosen):
+                        for ids in guided_chunks(todo, chosen, threads):
                             submit(ids)
                         todo = []
                 seconds = time.perf_counter() - started
