@@ -65,6 +65,13 @@
     # [plant] sim s after a rejected or missed command during which /diagnostics stays WARN
     # (counters stay cumulative; the level returns to OK after it); a double in [0.0, 10000000.0]
     diagnostics_window: 1.0
+    # [plant] lockstep: comma-separated names of readers (alqg/reader_progress frame_id) the
+    # plant waits for when one is more than pace_window steps behind, so that a slow reader slows
+    # the graph instead of losing samples; empty: none (alqg run: its monitor); a string
+    paced_by: ''
+    # [plant] lockstep: steps a paced_by reader may lag (below the depth of 1000); an integer in
+    # [1, 999]
+    pace_window: 500
     # [plant] wall-clock s to wait for the controller and the subscribers before step 0; a double
     # in (0.0, 3600.0]
     startup_timeout: 30.0
@@ -107,6 +114,13 @@
     # [controller] measured torques larger than this (N m) are rejected as absurd; a double in
     # (0.0, 1000000000000.0]
     max_torque: 10000.0
+    # [controller] realtime: a measurement more than this many steps ahead of the last one is
+    # rejected as out of sequence (lockstep accepts only the next step); an integer in [1,
+    # 1000000000]
+    max_step_jump: 100
+    # [controller] wall-clock s without an in-sequence measurement after which an
+    # out-of-sequence one (t = 0: a restarted plant) starts a new run; a double in (0.0, 3600.0]
+    restart_holdoff: 0.5
     # [reference] square_wave (the paper) or cmd_vel (wheel rates from a body velocity); one of
     # square_wave, cmd_vel
     source: square_wave

@@ -10,7 +10,9 @@ lists which bag gave which row. A bag with ``alqg/odom`` and ``alqg/ground_truth
 also gets ``<scenario>/path.png``: both paths in the plane and the slip
 (:mod:`alqg_ros.experiments.path_plot`). A bag that lacks a needed topic is refused with a message
 naming the missing topics; a bag without summary (recorder killed) is refused with a pointer
-to ``--recover``.
+to ``--recover``. Messages on the needed topics that cannot be decoded or have the wrong
+shape (injected by another publisher) are left out, counted in ``report.json``
+(``left_out``) and named on stderr; ``u`` comes from the plant's ``applied_command``.
 """
 
 import argparse
@@ -75,10 +77,14 @@ def write_report(bag_dirs: Sequence[str], out_dir: str, namespace: str = '/alqg'
     for name, draw in paths.items():
         draw(summary.out_dir)
     provenance = {name: os.path.abspath(bag) for name, bag in zip(names, bags)}
-    write_json({'bags': provenance, 'metrics': summary.metrics},
+    left_out = {name: {'rejected_messages': records[name].meta.get('rejected_messages', {}),
+                       'repeated_samples': records[name].meta.get('repeated_samples', {}),
+                       'command_source': records[name].meta.get('command_source')}
+                for name in names}
+    write_json({'bags': provenance, 'metrics': summary.metrics, 'left_out': left_out},
                os.path.join(str(summary.out_dir), 'report.json'))
     return {'metrics': summary.metrics, 'bags': provenance, 'table': summary.table,
-            'out_dir': str(summary.out_dir)}
+            'out_dir': str(summary.out_dir), 'left_out': left_out}
 
 
 def _path_figures(bags: Sequence[str], names: Sequence[str], namespace: str) -> Dict[str, object]:
@@ -139,5 +145,11 @@ def run(args: argparse.Namespace) -> int:
         print(f'alqg report: {error}', file=sys.stderr)
         return 2
     print(result['table'], end='' if result['table'].endswith('\n') else '\n')
+    for name, counts in result['left_out'].items():
+        for kind in ('rejected_messages', 'repeated_samples'):
+            if counts[kind]:
+                print(f'alqg report: {name}: left out ({kind.replace("_", " ")}) '
+                      + ', '.join(f'{topic}: {n}' for topic, n in sorted(counts[kind].items())),
+                      file=sys.stderr)
     print(f'wrote {result["out_dir"]}/', file=sys.stderr)
     return 0

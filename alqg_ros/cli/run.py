@@ -63,7 +63,9 @@ NODE_MODULES = {
 
 #: Topics published by the controller and the reference that the monitor (and the recorder)
 #: must be subscribed to before the plant starts, so that step 0 is recorded.
-_UPSTREAM_TOPICS = ('command', 'state_estimate', 'param_estimates', 'params', 'reference')
+_UPSTREAM_TOPICS = ('state_estimate', 'param_estimates', 'params', 'reference')
+#: Recorded by the recorder only (the monitor reads the plant's applied_command instead).
+_RECORDED_UPSTREAM_TOPICS = ('command',)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -169,7 +171,10 @@ def child_environment(domain_id: int) -> Dict[str, str]:
     import alqg_ros
     env = dict(os.environ)
     package_parent = str(Path(alqg_ros.__file__).resolve().parents[1])
-    parts = [package_parent] + [p for p in env.get('PYTHONPATH', '').split(os.pathsep) if p]
+    # absolute entries only: a relative one (or an empty one, meaning '.') would import from
+    # whatever the working directory holds (docs/security.md)
+    parts = [package_parent] + [p for p in env.get('PYTHONPATH', '').split(os.pathsep)
+                                if os.path.isabs(p)]
     env['PYTHONPATH'] = os.pathsep.join(dict.fromkeys(parts))
     env['ROS_DOMAIN_ID'] = str(domain_id)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
@@ -277,10 +282,13 @@ def node_command(name: str, params_files: Sequence[str], extra: Sequence[str] = 
     Returns
     -------
     list of str
-        ``[sys.executable, '-m', module, '--ros-args', ...]``.
+        ``[sys.executable, '-P', '-m', 'alqg_ros.cli.child_main', PID, module, '--ros-args',
+        ...]``: isolated from the working directory, and SIGTERM when this process dies
+        (:mod:`alqg_ros.cli.child_main`).
 
     """
-    command = [sys.executable, '-m', NODE_MODULES[name], '--ros-args']
+    command = [sys.executable, '-P', '-m', 'alqg_ros.cli.child_main', str(os.getpid()),
+               NODE_MODULES[name], '--ros-args']
     for path in params_files:
         command += ['--params-file', str(path)]
     command += list(extra)
@@ -356,6 +364,9 @@ def _wait(executor: Any, node: Any, condition: Any, deadline: float,
             code = child.poll()
             if code is not None and not (code == 0 and child.name in ignore):
                 tail = '\n'.join(child.lines[-5:])
+                # said at once: stopping the other children can take seconds (issue 13, 11)
+                print(f'alqg run: node {child.name} exited with code {code} while {what}',
+                      file=sys.stderr, flush=True)
                 failure.append(RunFailed(f'node {child.name} exited with code {code} while '
                                          f'{what}' + (f'; its last output:\n{tail}' if tail
                                                       else '')))
@@ -432,6 +443,8 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
     generated['plant']['expected_subscribers'] = 2 + int(recording)
     generated['plant']['expected_truth_subscribers'] = 1 + int(recording)
     generated['plant']['exit_when_done'] = True
+    # a slow monitor (and the recorder beside it) slows the graph instead of losing samples
+    generated['plant']['paced_by'] = 'alqg_monitor'
     out_dir.mkdir(parents=True, exist_ok=True)
     params_path = write_params_file(generated, str(out_dir / 'ros_params.yaml'))
     params_files = [params_path] + ([args.params_file] if args.params_file else [])
@@ -452,7 +465,10 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
                             'params_files': [str(p) for p in params_files]}
     try:
         from alqg_ros.ros.parameters import wheel_joints
-        monitor = GraphMonitor(dt, joints=wheel_joints(effective['plant']), context=context)
+        # realtime: the controller skips steps, so a series may jump ahead (not back)
+        monitor = GraphMonitor(dt, joints=wheel_joints(effective['plant']),
+                               max_jump=10 ** 9 if args.mode == 'realtime' else 1,
+                               context=context)
         nodes.append(monitor)
         executor.add_node(monitor)
         deadline = time.monotonic() + timeout
@@ -476,10 +492,11 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
                     files = []
                 children.append(Child(name, node_command(name, files, extra), env, stream))
             needed = 1 + int(recording)
-            upstream = [f'/{topic(key)}' for key in _UPSTREAM_TOPICS]
+            upstream = [(f'/{topic(key)}', needed) for key in _UPSTREAM_TOPICS] + [
+                (f'/{topic(key)}', 1) for key in _RECORDED_UPSTREAM_TOPICS if recording]
             _wait(executor, monitor,
-                  lambda: all(monitor.count_subscribers(t) >= needed
-                              and monitor.count_publishers(t) >= 1 for t in upstream),
+                  lambda: all(monitor.count_subscribers(t) >= n
+                              and monitor.count_publishers(t) >= 1 for t, n in upstream),
                   deadline, children, stop_flag, 'waiting for the controller and reference')
             children.append(Child('plant', node_command('plant', params_files), env, stream))
         print(f'{scenario.name}: {args.mode} run of {n_steps} steps on ROS domain '
@@ -695,6 +712,7 @@ def run(args: argparse.Namespace) -> int:
         if args.params_file:
             from alqg_ros.ros.parameters import check_params_file
             check_params_file(args.params_file)
+        check_output_paths(args, [s.name for s in scenarios])
         domain_id, how = choose_domain_id(args.domain_id)
     except AlqgError as error:
         print(f'alqg run: {error}', file=sys.stderr)
@@ -732,12 +750,60 @@ def run(args: argparse.Namespace) -> int:
             infos[scenario.name] = info
             print(f'{scenario.name}: done, {info["steps_per_second"]:.0f} steps/s',
                   file=sys.stderr)
-        return _write_results(records, infos, args, out_root)
+        try:
+            return _write_results(records, infos, args, out_root)
+        except OSError as error:
+            where = f' ({error.filename})' if error.filename else ''
+            print(f'alqg run: writing the results under {out_root} failed: '
+                  f'{error.strerror or error}{where}', file=sys.stderr)
+            return 1
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
         if how == 'reserved':
             release_domain_id(domain_id)
+
+
+def check_output_paths(args: argparse.Namespace, names: Sequence[str]) -> None:
+    """
+    Refuse, before anything runs, output paths that cannot take the results.
+
+    ``--out`` and ``--record`` must be directories this process can create and write (not a
+    regular file, not read-only), and every scenario name must be a plain file name
+    (:func:`alqg_ros.experiments.paths.scenario_dir`), so that no run is lost to a path error
+    found after it.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The options of ``alqg run``.
+    names : sequence of str
+        Scenario names.
+
+    Raises
+    ------
+    ParameterError
+        Naming the option, the path and the operating-system error.
+    ScenarioError
+        If a scenario name could escape the output directory.
+
+    """
+    import tempfile
+
+    from alqg_ros.experiments import paths
+    for name in names:
+        paths.scenario_dir(args.out, name)
+    for option, value in (('--out', args.out), ('--record', args.record)):
+        if not value:
+            continue
+        path = Path(value)
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryFile(dir=path):
+                pass
+        except OSError as error:
+            raise ParameterError(f'{option} {value}: cannot write there '
+                                 f'({error.strerror or error})') from None
 
 
 def _write_results(records: Dict[str, Any], infos: Dict[str, Dict[str, Any]],

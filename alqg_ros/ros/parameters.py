@@ -411,6 +411,13 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               'sim s after a rejected or missed command during which /diagnostics stays WARN '
               '(counters stay cumulative; the level returns to OK after it)', 0.0, 1e7,
               dynamic=True),
+    ParamSpec('paced_by', 'string', '',
+              'lockstep: comma-separated names of readers (alqg/reader_progress frame_id) the '
+              'plant waits for when one is more than pace_window steps behind, so that a slow '
+              'reader slows the graph instead of losing samples; empty: none (alqg run: its '
+              'monitor)'),
+    ParamSpec('pace_window', 'integer', 500,
+              'lockstep: steps a paced_by reader may lag (below the depth of 1000)', 1, 999),
     ParamSpec('startup_timeout', 'double', 30.0,
               'wall-clock s to wait for the controller and the subscribers before step 0',
               0.0, 3600.0, low_open=True),
@@ -487,6 +494,14 @@ CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     ParamSpec('max_torque', 'double', 1e4,
               'measured torques larger than this (N m) are rejected as absurd', 0.0, 1e12,
               low_open=True, dynamic=True),
+    ParamSpec('max_step_jump', 'integer', 100,
+              'realtime: a measurement more than this many steps ahead of the last one is '
+              'rejected as out of sequence (lockstep accepts only the next step)', 1, 10 ** 9,
+              dynamic=True),
+    ParamSpec('restart_holdoff', 'double', 0.5,
+              'wall-clock s without an in-sequence measurement after which an out-of-sequence '
+              'one (t = 0: a restarted plant) starts a new run', 0.0, 3600.0, low_open=True,
+              dynamic=True),
 ] + _robot_specs() + _joint_specs())
 
 #: Parameters of the reference node.

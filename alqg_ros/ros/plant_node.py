@@ -14,6 +14,12 @@ in the loop reads: they are built and published only while someone subscribes
 ``alqg/command`` ``[u_r, u_l]`` over ``[t_k, t_k+1]`` (``Plant.step``), exactly as
 :func:`alqg_ros.core.simulation.run_offline` does (``measure -> publish -> on command: step``).
 
+For every step it integrates, the plant publishes the voltages it applied
+(``alqg/applied_command``, a JointState stamped ``t_k`` with ``effort = [u_r, u_l]``:
+:mod:`alqg_ros.ros.applied_command`), so that an evaluation counts what the plant applied,
+never what arrived on ``alqg/command``. Commands are read from a keep_all queue
+(:func:`alqg_ros.ros.qos.command_queue_qos`): rejected ones never push a valid one out.
+
 Modes (parameter ``mode``):
 
 - ``lockstep``: the plant advances only when one command arrives after step ``k`` was
@@ -58,8 +64,9 @@ from alqg_ros.core.model import body_twist
 from alqg_ros.core.odometry import DiffDriveOdometry
 from alqg_ros.core.plant_interface import PlantInterface
 from alqg_ros.core.plant_kinds import make_plant
-from alqg_ros.core.timebase import period_ns, step_count, step_stamp_ns
+from alqg_ros.core.timebase import period_ns, step_count, step_from_stamp_ns, step_stamp_ns
 from alqg_ros.ros import conversions
+from alqg_ros.ros.applied_command import AppliedCommandEncoder
 from alqg_ros.ros.measurement_resend import MeasurementResend
 from alqg_ros.ros.node_common import (publish_if_subscribed, run_node, subscriber_nodes,
                                       ThrottledLog)
@@ -72,6 +79,7 @@ from alqg_ros.ros.startup_wait import missing_subscriptions, parse_node_names, R
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from std_msgs.msg import Header as ReaderProgress
 
 
 class PlantNode(Node):
@@ -128,13 +136,22 @@ class PlantNode(Node):
         self._odometry = DiffDriveOdometry(self._plant.config.constants)
         self._pub_diag = self.create_publisher(conversions.DiagnosticArray, topic('diagnostics'),
                                                qos('diagnostics'))
-        # raw: the command is read from its CDR bytes (conversions.command_from_cdr)
+        self._pub_applied = self.create_publisher(
+            conversions.JointState, topic('applied_command'), qos('applied_command'))
+        # raw: the command is read from its CDR bytes (conversions.command_from_cdr); keep_all,
+        # so rejected commands never push a valid one out of the queue (qos.command_queue_qos)
         self._sub_command = self.create_subscription(
-            conversions.Float64MultiArray, topic('command'), self._on_command, qos('command'),
-            raw=True)
+            conversions.Float64MultiArray, topic('command_queue'), self._on_command,
+            qos('command_queue'), raw=True)
 
         self._encode_truth = conversions.StateEncoder(joints=self._joints)
         self._encode_joints = conversions.StateEncoder(joints=self._joints)
+        self._encode_applied = AppliedCommandEncoder(self._joints.names)
+        self._progress: Dict[str, int] = {}
+        self._paused = False
+        self._paused_at = 0.0
+        self.create_subscription(ReaderProgress, topic('reader_progress'), self._on_progress,
+                                 qos('reader_progress'))
         self._angles = np.zeros(2)
         self._started = False
         self._done = False
@@ -152,7 +169,7 @@ class PlantNode(Node):
         self.counters: Dict[str, int] = {
             'commands_applied': 0, 'commands_rejected': 0, 'commands_missed': 0,
             'commands_late': 0, 'commands_stale': 0, 'watchdog_trips': 0,
-            'measurements_resent': 0}
+            'measurements_resent': 0, 'pace_timeouts': 0}
         #: Command latencies (publish of step k -> its command), s: fixed memory, O(1) a step.
         self.latency = LogHistogram()
         self._last_problem_k: Optional[int] = None   # last rejected or missed command
@@ -205,6 +222,7 @@ class PlantNode(Node):
         if truth_needed:
             ready = ready and min(self._pub_truth.get_subscription_count(),
                                   self._pub_truth_params.get_subscription_count(),
+                                  self._pub_applied.get_subscription_count(),
                                   subscriber_nodes(self, self._pub_clock)) >= truth_needed
         names = parse_node_names(self._values['wait_for_subscribers'])
         missing = self._missing_named_subscribers(names) if ready and names else []
@@ -263,6 +281,26 @@ class PlantNode(Node):
                 unmatched.append(f'plant writer: {name}')
         return missing_subscriptions(names, subscribers) + unmatched
 
+    def _on_progress(self, msg: ReaderProgress) -> None:
+        """Note how far a pacing reader got; resume a paused lockstep run when it caught up."""
+        self._progress[msg.frame_id] = step_from_stamp_ns(
+            conversions.ns_from_stamp(msg.stamp), self._dt)
+        if self._paused and not self._behind():
+            self._resume()
+
+    def _behind(self) -> bool:
+        """Return whether a reader of ``paced_by`` is more than ``pace_window`` steps behind."""
+        readers = [name for name in self._values['paced_by'].split(',') if name]
+        if not readers or self._mode != 'lockstep':
+            return False
+        slowest = min(self._progress.get(name, -1) for name in readers)
+        return self._plant.k - slowest > self._values['pace_window']
+
+    def _resume(self) -> None:
+        """Publish the step a pause held back."""
+        self._paused = False
+        self._publish_step()
+
     def _publish_step(self) -> None:
         """Publish step ``k``: measurement, clock, ground truth, body twist (in that order)."""
         plant = self._plant
@@ -307,6 +345,8 @@ class PlantNode(Node):
     def _apply(self, u: np.ndarray) -> None:
         """Integrate over one period with ``u`` held; finish or publish the next step."""
         plant = self._plant
+        stamp = step_stamp_ns(plant.k, self._dt)
+        publish_if_subscribed(self._pub_applied, lambda: self._encode_applied(stamp, u))
         # odometry from velocity feedback: the measured rates of the step times dt
         self._odometry.update(plant.measure()[:2] * self._dt)
         try:
@@ -322,6 +362,11 @@ class PlantNode(Node):
         self._waiting = False
         if self._n_steps is not None and plant.k >= self._n_steps:
             self._finish()
+            return
+        if self._behind():
+            # a reader that falls behind slows the graph instead of losing samples (issue 13
+            # point 3): step k waits until it caught up (or lockstep_timeout passed)
+            self._paused, self._paused_at = True, time.monotonic()
             return
         self._publish_step()
 
@@ -396,8 +441,17 @@ class PlantNode(Node):
 
         Lockstep: 0 V for the step when no command came within ``lockstep_timeout``.
         Realtime (before the clock runs): a failure when no command came within
-        ``startup_timeout`` of the start.
+        ``startup_timeout`` of the start. Lockstep, paused for a reader (``paced_by``): go on
+        after ``lockstep_timeout`` (counted as ``pace_timeouts``).
         """
+        if self._paused and not self._done:
+            if time.monotonic() - self._paused_at >= self._values['lockstep_timeout']:
+                self.counters['pace_timeouts'] += 1
+                self._log.warn('pace', f'a reader of {self._values["paced_by"]!r} is more than '
+                                       f'{self._values["pace_window"]} steps behind for '
+                                       f'{self._values["lockstep_timeout"]} s: going on')
+                self._resume()
+            return
         if not self._waiting or self._done:
             return
         now = time.monotonic()

@@ -97,6 +97,47 @@ def command_input_qos() -> QoSProfile:
     return data_qos(10)
 
 
+def command_queue_qos() -> QoSProfile:
+    """
+    Return the QoS of the plant's command subscription: reliable, volatile, keep_all.
+
+    Anyone on the domain can publish on ``alqg/command``. With a keep_last reader a flood of
+    commands the plant rejects would push the controller's valid command out of the queue
+    before the plant reads it (issue 13, point 6); a keep_all reader drops nothing, so the
+    valid command waits its turn behind the rejected ones. The DDS reader's resource limits
+    bound the queue: a reliable flooder is then held back by the middleware (no
+    acknowledgement), a best-effort one loses its own samples.
+
+    Returns
+    -------
+    rclpy.qos.QoSProfile
+        The profile.
+
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=DATA_DEPTH,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+def keep_all(profile: QoSProfile) -> QoSProfile:
+    """
+    Return ``profile`` with a keep_all history (a reader that must not drop what it was sent).
+
+    Parameters
+    ----------
+    profile : rclpy.qos.QoSProfile
+        A topic's profile.
+
+    Returns
+    -------
+    rclpy.qos.QoSProfile
+        The same reliability, durability and depth, history keep_all.
+
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=profile.depth,
+                      reliability=profile.reliability, durability=profile.durability)
+
+
 #: Topic names (relative, so a namespace or remap moves them), and their QoS.
 TOPICS = {
     'clock': ('/clock', data_qos),
@@ -107,6 +148,9 @@ TOPICS = {
     'odom': ('alqg/odom', data_qos),
     'ground_truth_odom': ('alqg/ground_truth/odom', data_qos),
     'command': ('alqg/command', data_qos),
+    'command_queue': ('alqg/command', command_queue_qos),
+    'applied_command': ('alqg/applied_command', data_qos),
+    'reader_progress': ('alqg/reader_progress', command_input_qos),
     'reference': ('alqg/reference', latched_qos),
     'cmd_vel': ('alqg/cmd_vel', command_input_qos),
     'state_estimate': ('alqg/state_estimate', data_qos),
