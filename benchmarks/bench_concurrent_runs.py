@@ -20,10 +20,11 @@ each run once a second from ``/proc``, then checks each run:
   truth), the stamps of the stamped ones are exactly ``0 .. N-1`` steps, and the file is in
   log-time order;
 - ``metrics.json`` equals ``compute_metrics(run_offline(scenario))`` exactly;
-- ``alqg report`` over the bag: same metrics, and its peak memory (``ru_maxrss``).
+- ``alqg report`` over the bag: same metrics, and its peak memory (``VmHWM``; a child's
+  ``ru_maxrss`` would start at this script's own resident size).
 
-It prints one line per run and per process (memory at 20 % of the run, at the end, peak) and
-the load average, and exits 1 if a check fails.
+It prints one line per run and per process (memory at 20 % of the run, at the end, peak of the
+samples and the kernel's ``VmHWM``) and the load average, and exits 1 if a check fails.
 """
 
 import argparse
@@ -64,11 +65,11 @@ def descendants(pid: int) -> List[int]:
     return found
 
 
-def rss_mb(pid: int) -> float:
-    """Return the resident set size of ``pid`` in MB (NaN if gone)."""
+def rss_mb(pid: int, field: str = 'VmRSS') -> float:
+    """Return the resident set size (``VmRSS``) or its peak (``VmHWM``) of ``pid`` in MB."""
     try:
         for line in Path(f'/proc/{pid}/status').read_text().splitlines():
-            if line.startswith('VmRSS:'):
+            if line.startswith(field + ':'):
                 return int(line.split()[1]) / 1024.0
     except OSError:
         pass
@@ -156,6 +157,7 @@ def main(argv=None) -> int:
         procs.append((proc, out, log))
     start = time.monotonic()
     samples: Dict[int, Dict[int, List[float]]] = {i: {} for i in range(args.runs)}
+    peaks: Dict[int, Dict[int, float]] = {i: {} for i in range(args.runs)}
     names: Dict[int, str] = {}
     while any(p.poll() is None for p, _, _ in procs):
         for i, (proc, _, _) in enumerate(procs):
@@ -164,6 +166,9 @@ def main(argv=None) -> int:
                 value = rss_mb(pid)
                 if value == value:
                     samples[i].setdefault(pid, []).append(value)
+                    peak = rss_mb(pid, 'VmHWM')
+                    if peak == peak:
+                        peaks[i][pid] = peak
         time.sleep(1.0)
     wall = time.monotonic() - start
     failures = 0
@@ -186,9 +191,12 @@ def main(argv=None) -> int:
             problems.append('no metrics.json')
         report = subprocess.run(
             [sys.executable, '-P', '-c',
-             'import resource, sys; from alqg_ros.cli.main import main; '
+             # VmHWM, not ru_maxrss: a child's ru_maxrss starts at its parent's resident size
+             # when it was forked (this script's, which holds the offline run)
+             'import sys; from alqg_ros.cli.main import main; '
              'code = main(["report", sys.argv[1], "--out", sys.argv[2], "--no-plots"]); '
-             'print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss); sys.exit(code)',
+             'print(open("/proc/self/status").read().split("VmHWM:")[1].split()[0]); '
+             'sys.exit(code)',
              str(bag), str(out / 'report')], env=env, capture_output=True, text=True)
         report_mb = float(report.stdout.strip().splitlines()[-1]) / 1024.0 if (
             report.returncode == 0) else float('nan')
@@ -205,11 +213,12 @@ def main(argv=None) -> int:
             early = values[max(0, len(values) // 5 - 1)]
             print(f'    {names[pid]:>16}: RSS at 20 % {early:7.1f} MB, at the end '
                   f'{values[-1]:7.1f} MB (growth {values[-1] - early:+6.1f}), peak '
-                  f'{max(values):7.1f} MB, {len(values)} samples')
-    children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
+                  f'{max(values):7.1f} MB (VmHWM {peaks[i].get(pid, float("nan")):7.1f} MB), '
+                  f'{len(values)} samples')
+    largest = max((p for run in peaks.values() for p in run.values()), default=float('nan'))
     print(f'{args.runs - failures} of {args.runs} runs passed every check; wall time '
-          f'{wall:.1f} s; largest child peak RSS {children:.0f} MB; load average at the end '
-          f'{os.getloadavg()}; outputs in {work}')
+          f'{wall:.1f} s; largest VmHWM of a run\'s process {largest:.0f} MB; load average '
+          f'at the end {os.getloadavg()}; outputs in {work}')
     return 1 if failures else 0
 
 

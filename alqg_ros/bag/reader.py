@@ -26,7 +26,7 @@ from alqg_ros.bag.errors import BagFormatError, MissingTopicsError
 from alqg_ros.bag.recovery import find_storage_file
 from alqg_ros.core.run_record import RunRecord
 from alqg_ros.core.timebase import NANOSECONDS_PER_SECOND, step_from_stamp_ns, step_time
-from mcap.reader import make_reader
+from mcap.reader import make_reader, NonSeekingReader
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 import yaml
@@ -266,7 +266,10 @@ def read_run_record(bag: str, namespace: str = '/alqg', dt: Optional[float] = No
     rejected: Dict[str, int] = {}
     decode = _decoders()
     with open(find_storage_file(bag), 'rb') as stream:
-        reader = make_reader(stream)
+        # a linear read, one chunk at a time: the seeking reader's file-order iteration
+        # decompresses every chunk before it yields the first message (the whole bag's
+        # messages in memory: 70 MB for a 20 s bag)
+        reader = NonSeekingReader(stream)
         for schema, channel, message in reader.iter_messages(
                 topics=list(topics.values()), log_time_order=False):
             topic = channel.topic

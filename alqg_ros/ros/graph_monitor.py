@@ -12,15 +12,20 @@ step of its series, or up to ``max_jump`` steps ahead), so a forged stamp (repea
 far ahead) never replaces a genuine sample; such samples are counted in ``rejected``. A jump
 ahead is held back and kept only when the next sample of the series follows it (a genuine
 writer's samples arrive in order: a lost sample leaves a gap that the next one confirms, a
-single forged stamp is not followed by its successor).
+single forged stamp is not followed by its successor). Each series is a
+:class:`alqg_ros.core.step_series.StepSeries` (one chunk-grown float64 array per series, not one
+ndarray per sample), and the record is built from those arrays directly, so the monitor's
+memory is the data's size times a small constant.
 """
 
+from array import array
 import collections
 import time
 from typing import Any, Deque, Dict, Optional, Tuple
 
 from alqg_ros.core.errors import AlqgError, ShapeError
-from alqg_ros.core.run_record import RunRecord, RunRecordBuilder
+from alqg_ros.core.run_record import RunRecord, SERIES_WIDTHS
+from alqg_ros.core.step_series import StepSeries
 from alqg_ros.core.timebase import period_ns, step_from_stamp_ns, step_stamp_ns, step_time
 from alqg_ros.ros import conversions
 from alqg_ros.ros.applied_command import applied_command_from_cdr
@@ -69,9 +74,13 @@ class GraphMonitor(Node):
         self._max_jump = int(max_jump)
         self._last_stamp: Dict[str, int] = {}
         self._held: Dict[str, Tuple[int, np.ndarray]] = {}
-        self.series: Dict[str, Dict[int, np.ndarray]] = {
-            name: {} for name in ('y', 'x_true', 'x_hat', 'r', 'u', 'theta_hat', 'theta_true')}
-        self._pending = {'estimate': [], 'theta_hat': [], 'truth': [], 'theta_true': []}
+        self.series: Dict[str, StepSeries] = {
+            name: StepSeries(SERIES_WIDTHS[name])
+            for name in ('y', 'x_true', 'x_hat', 'r', 'u', 'theta_hat', 'theta_true')}
+        # anchor steps as compact integer arrays (one per step of the run), queued arrays as
+        # lists (consumed as they pair, so short)
+        self._pending: Dict[str, Any] = {'estimate': array('q'), 'theta_hat': [],
+                                         'truth': array('q'), 'theta_true': []}
         self.rejected = 0
         #: ``time.monotonic()`` when the first and the newest stamped state arrived.
         self.first_message_time: Optional[float] = None
@@ -233,12 +242,7 @@ class GraphMonitor(Node):
             The count.
 
         """
-        count = min(len(series) for series in self.series.values())
-        count = min(count, n_steps)
-        while count > 0 and not all(all(k in s for k in range(count))
-                                    for s in self.series.values()):
-            count -= 1
-        return count
+        return min(min(s.leading(n_steps) for s in self.series.values()), max(n_steps, 0))
 
     def progress(self) -> int:
         """
@@ -269,7 +273,7 @@ class GraphMonitor(Node):
         """
         if any(len(s) < n_steps for s in self.series.values()):
             return False  # cheap, and the usual answer while the run goes on
-        return all(all(k in s for k in range(n_steps)) for s in self.series.values())
+        return all(s.leading(n_steps) == n_steps for s in self.series.values())
 
     def missing_steps(self, n_steps: int) -> Dict[str, int]:
         """
@@ -286,7 +290,7 @@ class GraphMonitor(Node):
             Series name -> number of missing steps (complete series are left out).
 
         """
-        missing = {name: sum(1 for k in range(n_steps) if k not in s)
+        missing = {name: int(n_steps - np.count_nonzero(s.dense(n_steps)[1]))
                    for name, s in self.series.items()}
         return {name: count for name, count in missing.items() if count}
 
@@ -318,30 +322,30 @@ class GraphMonitor(Node):
             If a step of some series is missing (the message names it).
 
         """
-        builder = RunRecordBuilder(self._dt, capacity=n_steps)
-        held = dict.fromkeys(self.series, 0)
-        previous: Dict[str, np.ndarray] = {}
-        for k in range(n_steps):
-            sample = {}
-            for name, series in self.series.items():
-                if k in series:
-                    sample[name] = series[k]
-                elif hold and name in previous:
-                    sample[name] = previous[name]
-                    held[name] += 1
-                elif hold and series:
-                    # before the first sample (a controller that joined late): its first value
-                    sample[name] = series[min(series)]
-                    held[name] += 1
-                else:
-                    raise ShapeError(f'step {k} of {name} never arrived '
-                                     f'({len(series)} of {n_steps} steps received)')
-                previous[name] = sample[name]
-            builder.append(step_time(k, self._dt), **sample)
+        arrays, held, absent = {}, {}, []
+        for name, series in self.series.items():
+            values, have = series.dense(n_steps)
+            missing = np.flatnonzero(~have)
+            held[name] = int(missing.size)
+            if missing.size and hold and len(series):
+                # a missing step takes the previous step's value; leading missing steps (a
+                # controller that joined late) take the first value received
+                source = np.where(have, np.arange(n_steps), -1)
+                np.maximum.accumulate(source, out=source)
+                values = np.where((source >= 0)[:, None], values[np.maximum(source, 0)],
+                                  series[series.first_step()])
+            elif missing.size:
+                absent.append((int(missing[0]), name))
+            arrays[name] = values
+        if absent:
+            k, name = min(absent, key=lambda item: (item[0], list(self.series).index(item[1])))
+            raise ShapeError(f'step {k} of {name} never arrived '
+                             f'({len(self.series[name])} of {n_steps} steps received)')
         meta = dict(meta or {})
         if hold:
             meta['held_samples'] = held
-        return builder.build(meta=meta)
+        t = np.array([step_time(k, self._dt) for k in range(n_steps)], dtype=np.float64)
+        return RunRecord(dt=self._dt, t=t, meta=meta, **arrays)
 
     def is_complete_for_hold(self, n_steps: int) -> bool:
         """
@@ -360,4 +364,4 @@ class GraphMonitor(Node):
         """
         plant_side = ('y', 'x_true', 'theta_true')
         return (all(len(s) > 0 for s in self.series.values())
-                and all(all(k in self.series[n] for k in range(n_steps)) for n in plant_side))
+                and all(self.series[n].leading(n_steps) == n_steps for n in plant_side))
