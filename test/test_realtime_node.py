@@ -73,6 +73,7 @@ def test_realtime_node_commands_every_measurement_while_the_design_is_blocked(gr
     try:
         assert graph.spin_until(driver.ready)
         wave = SquareWave()
+        blocked_at = None
         for k, y in enumerate(_measurements(STEPS)):
             stamp = step_stamp_ns(k, DT)
             driver.reference.publish(conversions.joint_state_message(stamp, wave.value(k, DT),
@@ -80,11 +81,18 @@ def test_realtime_node_commands_every_measurement_while_the_design_is_blocked(gr
             driver.measurement.publish(conversions.state_message(stamp, y))
             # one command per measurement, each before the next measurement is sent
             assert graph.spin_until(lambda: len(driver.commands) == k + 1), k
-        assert designing.is_set()
+            if blocked_at is None:
+                # Until a design hangs, let the worker take this sample (it may start late:
+                # a thread on a busy machine), so that the rest of the run is sent while the
+                # design is blocked, whatever the scheduling.
+                assert graph.spin_until(
+                    lambda: designing.is_set() or not ctl.controller.busy), k
+                blocked_at = k if designing.is_set() else None
+        assert blocked_at is not None and blocked_at <= 1  # the adapter moves theta at once
         assert ctl.last_step.design_step == INITIAL_DESIGN_STEP  # the blocked design never acted
         assert ctl.counters['steps'] == STEPS
-        # behind from step 2 on (step 1 too if the worker had not finished step 0's sample)
-        assert STEPS - 2 <= ctl.counters['late_designs'] <= STEPS - 1
+        # every step after the one whose design hangs ran with an older design
+        assert ctl.counters['late_designs'] == STEPS - 1 - blocked_at
         assert all(np.isfinite(msg.data).all() for msg in driver.commands)
     finally:
         release.set()
