@@ -137,7 +137,9 @@ def test_ros2_topic_echo_clock_prints_the_current_time_not_an_old_tick(graph):
         assert graph.spin_until(lambda: plant.started and plant.counters['commands_applied']
                                 >= 300, 30.0)
         first_possible = plant.counters['commands_applied']
-        echo = cli.start(['topic', 'echo', '/clock', '--once'])
+        # The type is given, as users do in scripts: without it echo gives up when discovery
+        # has not yet shown it the publisher ('does not appear to be published yet').
+        echo = cli.start(['topic', 'echo', '/clock', 'rosgraph_msgs/msg/Clock', '--once'])
         assert graph.spin_until(lambda: 'nanosec' in echo.output(), 60.0), echo.output()
         seconds = re.search(r'sec: (\d+)\s+nanosec: (\d+)', echo.output())
         assert seconds, echo.output()
