@@ -445,6 +445,10 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
     generated['plant']['exit_when_done'] = True
     # a slow monitor (and the recorder beside it) slows the graph instead of losing samples
     generated['plant']['paced_by'] = 'alqg_monitor'
+    if recording:
+        # step 0 waits until the recorder reads every topic of the run, the plant's own lazy
+        # ones (body twist, odometry) included, wherever the recorder runs
+        generated['plant']['wait_for_subscribers'] = 'recorder'
     out_dir.mkdir(parents=True, exist_ok=True)
     params_path = write_params_file(generated, str(out_dir / 'ros_params.yaml'))
     params_files = [params_path] + ([args.params_file] if args.params_file else [])
