@@ -1,8 +1,9 @@
 """The code passes ament_flake8 and ament_pep257, as a ROS 2 package's own tests would check."""
 
 import pathlib
+import subprocess
+import sys
 
-from ament_flake8.main import main_with_errors as flake8_main
 from ament_pep257.main import main as pep257_main
 import pytest
 
@@ -14,8 +15,13 @@ PATHS = [str(ROOT / name) for name in ('alqg_ros', 'test', 'benchmarks', 'tools'
 
 @pytest.mark.linter
 def test_flake8():
-    rc, errors = flake8_main(argv=PATHS)
-    assert rc == 0, f'Found {len(errors)} code style errors / warnings:\n' + '\n'.join(errors)
+    # In a fresh interpreter: flake8 forks its checker processes, and a fork of this test
+    # process, whose earlier rclpy tests leave Fast DDS threads behind, can deadlock on a lock
+    # held by one of them (seen twice: the suite hung in test_flake8).
+    script = 'import sys; from ament_flake8.main import main; sys.exit(main(sys.argv[1:]))'
+    result = subprocess.run([sys.executable, '-c', script, *PATHS], cwd=ROOT,
+                            capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, 'code style errors / warnings:\n' + result.stdout[-20000:]
 
 
 @pytest.mark.linter
