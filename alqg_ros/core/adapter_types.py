@@ -7,13 +7,61 @@ A small module of its own so that the adapter kinds (:mod:`alqg_ros.core.rls_ada
 import it and not each other.
 """
 
-from dataclasses import dataclass, field
-from typing import Mapping, Optional, Protocol, Tuple
+from dataclasses import dataclass, field, fields
+from typing import ClassVar, Mapping, Optional, Protocol, Tuple, Type, TypeVar
 
-from alqg_ros.core.errors import ParameterError
+from alqg_ros.core.errors import InputTypeError, ParameterError
 from alqg_ros.core.model import N_PARAMS, PARAM_NAMES
 from alqg_ros.core.validation import as_array
 import numpy as np
+
+
+_Options = TypeVar('_Options', bound='OptionsFromMapping')
+
+
+class OptionsFromMapping:
+    """
+    Mixin of an adapter kind's frozen options dataclass: build it from YAML or ROS parameters.
+
+    A subclass names its kind in ``KIND`` (used in the error messages).
+    """
+
+    KIND: ClassVar[str] = 'adapter'
+
+    @classmethod
+    def from_mapping(cls: Type[_Options], options: Mapping[str, object]) -> _Options:
+        """
+        Build the options from a mapping (YAML or ROS parameters), refusing unknown keys.
+
+        Parameters
+        ----------
+        options : mapping
+            Keys among the attribute names (an instance of the class is returned as it is).
+
+        Returns
+        -------
+        OptionsFromMapping
+            The checked options, an instance of the class it is called on.
+
+        Raises
+        ------
+        InputTypeError
+            If ``options`` is not a mapping.
+        ParameterError
+            If a key is unknown or a value out of range.
+
+        """
+        if isinstance(options, cls):
+            return options
+        if not isinstance(options, Mapping):
+            raise InputTypeError(
+                f'{cls.KIND} options must be a mapping, got {type(options).__name__}')
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(options) - known)
+        if unknown:
+            raise ParameterError(f'unknown {cls.KIND} option(s) {unknown}; expected some of '
+                                 f'{sorted(known)}')
+        return cls(**dict(options))
 
 
 #: Ways in which the two wheel-rate errors drive the shared friction estimate (eq. 1.23).

@@ -18,12 +18,12 @@ It estimates the states itself, apart from the controller's observer (docs/adapt
 why: the controller's observer stays the paper's eq. 1.19).
 """
 
-from dataclasses import dataclass, fields
-from typing import Mapping, Optional, Sequence
+from dataclasses import dataclass
+from typing import Optional, Sequence
 
 from alqg_ros.core.adapter_types import (AdapterInput, AdapterOutput, AdapterSettings,
-                                         unchanged)
-from alqg_ros.core.errors import InputTypeError, ParameterError
+                                         OptionsFromMapping, unchanged)
+from alqg_ros.core.errors import ParameterError
 from alqg_ros.core.model import (DEFAULT_CONSTANTS, N_PARAMS, N_STATES, RobotConstants)
 from alqg_ros.core.validation import as_array
 import numpy as np
@@ -43,7 +43,7 @@ def _positive(value: object, name: str, size: int) -> tuple:
 
 
 @dataclass(frozen=True)
-class JointEkfOptions:
+class JointEkfOptions(OptionsFromMapping):
     """
     Tuning of :class:`JointEkfAdapter` (``AdapterConfig.options`` for ``'joint_ekf'``).
 
@@ -63,6 +63,8 @@ class JointEkfOptions:
 
     """
 
+    KIND = 'joint_ekf'  # in the messages of from_mapping
+
     parameter_rate: tuple = (0.05, 60.0, 60.0)
     state_noise: tuple = (0.1, 0.1, 0.1, 0.1)
     initial_std: tuple = (0.5, 100.0, 100.0)
@@ -73,39 +75,6 @@ class JointEkfOptions:
         for name, size in (('parameter_rate', N_PARAMS), ('state_noise', N_STATES),
                            ('initial_std', N_PARAMS), ('sensor_variance', N_STATES)):
             object.__setattr__(self, name, _positive(getattr(self, name), name, size))
-
-    @classmethod
-    def from_mapping(cls, options: Mapping[str, object]) -> 'JointEkfOptions':
-        """
-        Build the options from a mapping, refusing unknown keys.
-
-        Parameters
-        ----------
-        options : mapping
-            Keys among the attribute names.
-
-        Returns
-        -------
-        JointEkfOptions
-            The checked options.
-
-        Raises
-        ------
-        ParameterError
-            If a key is unknown or a value out of range.
-
-        """
-        if isinstance(options, JointEkfOptions):
-            return options
-        if not isinstance(options, Mapping):
-            raise InputTypeError(
-                f'joint_ekf options must be a mapping, got {type(options).__name__}')
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(options) - known)
-        if unknown:
-            raise ParameterError(f'unknown joint_ekf option(s) {unknown}; expected some of '
-                                 f'{sorted(known)}')
-        return cls(**dict(options))
 
 
 class JointEkfAdapter:

@@ -34,10 +34,10 @@ least-squares estimate towards zero (errors in variables). This adapter answers 
 
 from dataclasses import dataclass, fields
 import math
-from typing import List, Mapping, Optional, Sequence, Tuple
+from typing import List, Optional, Sequence, Tuple
 
 from alqg_ros.core.adapter_types import (AdapterInput, AdapterOutput, AdapterSettings,
-                                         unchanged)
+                                         OptionsFromMapping, unchanged)
 from alqg_ros.core.errors import InputTypeError, ParameterError
 from alqg_ros.core.model import DEFAULT_CONSTANTS, N_PARAMS, N_STATES, RobotConstants
 from alqg_ros.core.regressors import trapezoid_rows
@@ -70,7 +70,7 @@ def _pair(value: object, name: str, low: float, high: float,
 
 
 @dataclass(frozen=True)
-class NoiseAwareOptions:
+class NoiseAwareOptions(OptionsFromMapping):
     """
     Tuning of :class:`NoiseAwareAdapter` (``AdapterConfig.options`` for ``'noise_aware'``).
 
@@ -102,6 +102,8 @@ class NoiseAwareOptions:
         default eq. 1.22. The controller passes its own ``w`` when it builds the adapter.
 
     """
+
+    KIND = 'noise_aware'  # in the messages of from_mapping
 
     filter_bandwidth: Tuple[float, float] = (1000.0, 30.0)
     forgetting: Tuple[float, float] = (0.85, 0.998)
@@ -143,39 +145,6 @@ class NoiseAwareOptions:
             raise ParameterError(f'noise_aware sensor_variance must be > 0, '
                                  f'got {variance.tolist()}')
         object.__setattr__(self, 'sensor_variance', tuple(float(v) for v in variance))
-
-    @classmethod
-    def from_mapping(cls, options: Mapping[str, object]) -> 'NoiseAwareOptions':
-        """
-        Build the options from a mapping (YAML or ROS parameters), refusing unknown keys.
-
-        Parameters
-        ----------
-        options : mapping
-            Keys among the attribute names.
-
-        Returns
-        -------
-        NoiseAwareOptions
-            The checked options.
-
-        Raises
-        ------
-        ParameterError
-            If a key is unknown or a value out of range.
-
-        """
-        if isinstance(options, NoiseAwareOptions):
-            return options
-        if not isinstance(options, Mapping):
-            raise InputTypeError(
-                f'noise_aware options must be a mapping, got {type(options).__name__}')
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(options) - known)
-        if unknown:
-            raise ParameterError(f'unknown noise_aware option(s) {unknown}; expected some of '
-                                 f'{sorted(known)}')
-        return cls(**dict(options))
 
 
 class _Filter:

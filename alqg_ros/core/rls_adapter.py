@@ -31,12 +31,12 @@ noise bias is the errors-in-variables attenuation ``var(noise of phi) / E[phi^2]
 (docs/adapters.md gives the figures).
 """
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 import math
-from typing import Mapping, Optional, Tuple
+from typing import Optional, Tuple
 
 from alqg_ros.core.adapter_types import (AdapterInput, AdapterOutput, AdapterSettings,
-                                         unchanged)
+                                         OptionsFromMapping, unchanged)
 from alqg_ros.core.errors import InputTypeError, ParameterError
 from alqg_ros.core.model import DEFAULT_CONSTANTS, N_PARAMS, RobotConstants
 from alqg_ros.core.regressors import Row, trapezoid_rows
@@ -55,7 +55,7 @@ def _positive_triple(value: object, name: str, size: int) -> Tuple[float, ...]:
 
 
 @dataclass(frozen=True)
-class RlsOptions:
+class RlsOptions(OptionsFromMapping):
     """
     Tuning of :class:`RlsAdapter` (``AdapterConfig.options`` when ``kind`` is ``'rls'``).
 
@@ -83,6 +83,8 @@ class RlsOptions:
         docs/adapters.md).
 
     """
+
+    KIND = 'rls'  # in the messages of from_mapping
 
     forgetting: float = 0.85
     initial_std: Tuple[float, float, float] = (0.5, 100.0, 100.0)
@@ -113,38 +115,6 @@ class RlsOptions:
         if np.any(dead < 0.0):
             raise ParameterError(f'rls dead_zone must be >= 0, got {dead.tolist()}')
         object.__setattr__(self, 'dead_zone', tuple(float(v) for v in dead))
-
-    @classmethod
-    def from_mapping(cls, options: Mapping[str, object]) -> 'RlsOptions':
-        """
-        Build the options from a mapping (YAML or ROS parameters), refusing unknown keys.
-
-        Parameters
-        ----------
-        options : mapping
-            Keys among the attribute names.
-
-        Returns
-        -------
-        RlsOptions
-            The checked options.
-
-        Raises
-        ------
-        ParameterError
-            If a key is unknown or a value out of range.
-
-        """
-        if isinstance(options, RlsOptions):
-            return options
-        if not isinstance(options, Mapping):
-            raise InputTypeError(f'rls options must be a mapping, got {type(options).__name__}')
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(options) - known)
-        if unknown:
-            raise ParameterError(f'unknown rls option(s) {unknown}; expected some of '
-                                 f'{sorted(known)}')
-        return cls(**dict(options))
 
 
 class RlsAdapter:

@@ -30,11 +30,12 @@ was a fluke of the noise is undone. The counts per parameter (``accepted``, ``re
 neither the inner adapter's proposal nor the initial model.
 """
 
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 import math
 from typing import Mapping, Optional
 
-from alqg_ros.core.adapter_types import Adapter, AdapterInput, AdapterOutput, AdapterSettings
+from alqg_ros.core.adapter_types import (Adapter, AdapterInput, AdapterOutput, AdapterSettings,
+                                         OptionsFromMapping)
 from alqg_ros.core.errors import InputTypeError, ParameterError
 from alqg_ros.core.model import DEFAULT_CONSTANTS, N_INPUTS, N_PARAMS, N_STATES, RobotConstants
 import numpy as np
@@ -45,7 +46,7 @@ UNSUPERVISABLE = ('supervised', 'none')
 
 
 @dataclass(frozen=True)
-class SupervisorOptions:
+class SupervisorOptions(OptionsFromMapping):
     """
     Options of ``'supervised'`` (``AdapterConfig.options``).
 
@@ -72,6 +73,8 @@ class SupervisorOptions:
         Relative improvement of the cost required to accept, in ``[0, 1)``. Default 0.02.
 
     """
+
+    KIND = 'supervised'  # in the messages of from_mapping
 
     inner: str = 'noise_aware'
     inner_options: Mapping[str, object] = field(default_factory=dict)
@@ -104,39 +107,6 @@ class SupervisorOptions:
                 math.isfinite(margin) and 0.0 <= margin < 1.0):
             raise ParameterError(f'supervised margin must be in [0, 1), got {margin!r}')
         object.__setattr__(self, 'margin', float(margin))
-
-    @classmethod
-    def from_mapping(cls, options: Mapping[str, object]) -> 'SupervisorOptions':
-        """
-        Build the options from a mapping (YAML or ROS parameters), refusing unknown keys.
-
-        Parameters
-        ----------
-        options : mapping
-            Keys among the attribute names.
-
-        Returns
-        -------
-        SupervisorOptions
-            The checked options.
-
-        Raises
-        ------
-        ParameterError
-            If a key is unknown or a value out of range.
-
-        """
-        if isinstance(options, SupervisorOptions):
-            return options
-        if not isinstance(options, Mapping):
-            raise InputTypeError(
-                f'supervised options must be a mapping, got {type(options).__name__}')
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(options) - known)
-        if unknown:
-            raise ParameterError(f'unknown supervised option(s) {unknown}; expected some of '
-                                 f'{sorted(known)}')
-        return cls(**dict(options))
 
 
 def _first_order(rates: np.ndarray, gains: np.ndarray, dt: float, inputs: np.ndarray,
