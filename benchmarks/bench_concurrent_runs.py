@@ -32,7 +32,6 @@ import dataclasses
 import json
 import os
 from pathlib import Path
-import resource
 import subprocess
 import sys
 import tempfile
@@ -217,7 +216,7 @@ def main(argv=None) -> int:
                   f'{len(values)} samples')
     largest = max((p for run in peaks.values() for p in run.values()), default=float('nan'))
     print(f'{args.runs - failures} of {args.runs} runs passed every check; wall time '
-          f'{wall:.1f} s; largest VmHWM of a run\'s process {largest:.0f} MB; load average '
+          f'{wall:.1f} s; largest VmHWM of a process of a run {largest:.0f} MB; load average '
           f'at the end {os.getloadavg()}; outputs in {work}')
     return 1 if failures else 0
 
