@@ -145,3 +145,31 @@ def test_ros2_topic_echo_clock_prints_the_current_time_not_an_old_tick(graph):
         assert seconds, echo.output()
         printed_ns = int(seconds.group(1)) * 10**9 + int(seconds.group(2))
         assert printed_ns >= step_stamp_ns(first_possible - 10, DT), echo.output()
+
+
+class HaltingResponder(Responder):
+    """Answers the measurements of steps 0 .. ``last`` only, so the plant then waits."""
+
+    def __init__(self, last, **kwargs):
+        """Answer up to step ``last``."""
+        super().__init__(**kwargs)
+        self.last = last
+
+    def answer(self, msg):
+        """Send the command unless the step is past ``last``."""
+        if step_from_stamp_ns(conversions.ns_from_stamp(msg.header.stamp), DT) <= self.last:
+            super().answer(msg)
+
+
+def test_a_clock_reader_matched_after_the_last_tick_gets_it_while_the_step_waits(graph):
+    """A reference whose match completes late must not leave the lockstep run without r_k+1."""
+    graph.add(HaltingResponder(10, context=graph.context))
+    plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
+        {'duration': 0.0, 'lockstep_timeout': 60.0})))
+    assert graph.spin_until(lambda: plant.counters['commands_applied'] == 11, 30.0)
+    ticks = []
+    late = graph.add(rclpy.node.Node('late_clock_reader', context=graph.context))
+    late.create_subscription(conversions.Clock, topic('clock'), ticks.append, data_qos())
+    assert graph.spin_until(lambda: ticks, 30.0)
+    assert conversions.ns_from_stamp(ticks[0].clock) == step_stamp_ns(10, DT)
+    assert plant.counters['clock_resent'] >= 1 and plant.counters['commands_applied'] == 11

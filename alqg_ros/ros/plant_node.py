@@ -156,6 +156,8 @@ class PlantNode(Node):
         self._started = False
         self._done = False
         self._waiting = False          # lockstep: step k published, command not yet applied
+        self._last_clock: Optional[Any] = None  # the newest /clock message and its reader count
+        self._clock_readers = 0
         self._published_at = 0.0       # wall time of the last publish
         self._last_command_time: Optional[float] = None
         self._latest_command: Optional[np.ndarray] = None
@@ -169,7 +171,7 @@ class PlantNode(Node):
         self.counters: Dict[str, int] = {
             'commands_applied': 0, 'commands_rejected': 0, 'commands_missed': 0,
             'commands_late': 0, 'commands_stale': 0, 'watchdog_trips': 0,
-            'measurements_resent': 0, 'pace_timeouts': 0}
+            'measurements_resent': 0, 'pace_timeouts': 0, 'clock_resent': 0}
         #: Command latencies (publish of step k -> its command), s: fixed memory, O(1) a step.
         self.latency = LogHistogram()
         self._last_problem_k: Optional[int] = None   # last rejected or missed command
@@ -311,7 +313,9 @@ class PlantNode(Node):
         self._pending_measurement = self._encode_joints(stamp, y, self._angles)
         self._pub_joints.publish(self._pending_measurement)
         if k % self._values['clock_period'] == 0:
-            self._pub_clock.publish(conversions.encode_clock(stamp))
+            self._last_clock = conversions.encode_clock(stamp)
+            self._clock_readers = self._pub_clock.get_subscription_count()
+            self._pub_clock.publish(self._last_clock)
         x_true = plant.true_state
         publish_if_subscribed(self._pub_truth,
                               lambda: self._encode_truth(stamp, x_true, self._angles))
@@ -454,6 +458,13 @@ class PlantNode(Node):
             return
         if not self._waiting or self._done:
             return
+        readers = self._pub_clock.get_subscription_count()
+        if readers > self._clock_readers and self._last_clock is not None:
+            # /clock is volatile: a reader whose match completed after the last tick (the
+            # reference, whose set-points the waiting step may need) gets that tick again
+            self.counters['clock_resent'] += 1
+            self._pub_clock.publish(self._last_clock)
+        self._clock_readers = readers
         now = time.monotonic()
         if self._resend.waited_enough(now) and self._resend.due(
                 now, self._command_publishers(), self._pub_joints.get_subscription_count()):

@@ -17,10 +17,13 @@ delivery for a clock nothing here reads (the cmd_vel timeout is wall-clock time)
 - best effort, volatile, keep_last 1, as ROS time sources subscribe (rclcpp's ``ClockQoS``),
   so that a simulator that publishes its clock best effort drives the reference;
 - reliable, volatile: only reliable publishers match it (this package's plant), and over it
-  no tick is ever lost, which the lockstep run needs (a lost tick would leave the controller
-  without the next ``lookahead`` set-points until the plant's ``lockstep_timeout``). While it
-  has a publisher, ticks on the best-effort subscription are ignored, and a tick seen twice
-  (on both while they match) is handled once.
+  no tick is lost once the plant's writer has matched it, which the lockstep run needs (a
+  lost tick would leave the controller without the next ``lookahead`` set-points until the
+  plant's ``lockstep_timeout``). Both are followed: the plant's volatile writer may match the
+  reliable reader a moment after the reader saw the writer (a tick sent in between reaches
+  only the best-effort subscription), so a tick counts on whichever subscription brings it
+  first and the other one's copy, or an older tick from the stream that lags, is dropped; a
+  clock that jumps back on one subscription's own stream is a new run.
 
 Start and joining: as soon as a ``/clock`` publisher is matched, before any tick, it sends
 ``r_0 .. r_lookahead`` (the reference topic is transient_local, so a late controller gets
@@ -88,9 +91,11 @@ class ReferenceNode(Node):
         self._pub_diag = self.create_publisher(conversions.DiagnosticArray, topic('diagnostics'),
                                                qos('diagnostics'))
         self._clock_best_effort = self.create_subscription(
-            conversions.Clock, topic('clock'), self._on_best_effort_clock, clock_qos())
+            conversions.Clock, topic('clock'), lambda msg: self._on_clock(msg, 'best_effort'),
+            clock_qos())
         self._clock_reliable = self.create_subscription(
-            conversions.Clock, topic('clock'), self._on_clock, data_qos(),
+            conversions.Clock, topic('clock'), lambda msg: self._on_clock(msg, 'reliable'),
+            data_qos(),
             event_callbacks=SubscriptionEventCallbacks(
                 incompatible_qos=self._on_best_effort_publisher))
         self.create_subscription(conversions.TwistStamped, topic('cmd_vel'), self._on_cmd_vel,
@@ -98,6 +103,7 @@ class ReferenceNode(Node):
         self._encode = conversions.SetpointEncoder(joints=wheel_joints(self._values))
         self._lookahead = int(self._values['lookahead'])
         self._last_clock: Optional[int] = None
+        self._last_tick: Dict[str, int] = {}  # the newest tick of each /clock subscription
         self._published = -1  # the last step whose set-point was sent
         self._twist_rates: Optional[np.ndarray] = None
         self._twist_time = 0.0
@@ -154,16 +160,14 @@ class ReferenceNode(Node):
         self.get_logger().info('a /clock publisher offers best effort (a simulator): followed '
                                'through the best-effort subscription', once=True)
 
-    def _on_best_effort_clock(self, msg: conversions.Clock) -> None:
-        """Follow a best-effort clock, unless a reliable one carries every tick already."""
-        if self._clock_reliable.get_publisher_count() == 0:
-            self._on_clock(msg)
-
-    def _on_clock(self, msg: conversions.Clock) -> None:
-        """On ``t_k`` publish the set-points not yet sent up to ``r_k+lookahead``."""
+    def _on_clock(self, msg: conversions.Clock, source: str) -> None:
+        """On ``t_k`` (from either subscription) publish the set-points up to ``r_k+lookahead``."""
         k = step_from_stamp_ns(conversions.ns_from_stamp(msg.clock), self._dt)
-        if k == self._last_clock:
-            return  # the same tick on the second subscription
+        previous = self._last_tick.get(source)
+        self._last_tick[source] = k
+        if self._last_clock is not None and k <= self._last_clock and not (
+                previous is not None and k < previous):
+            return  # handled already from the other subscription (or it lags behind it)
         if self._last_clock is None:
             if k > self._published + 1:
                 self._published = k - 1  # the clock runs already: from r_k on
