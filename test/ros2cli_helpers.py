@@ -50,6 +50,12 @@ NO_DAEMON_VERBS = frozenset([
 DEFAULT_SPIN_TIME = 3.0
 #: The ros2cli daemon of domain ``d`` listens on ``127.0.0.1:DAEMON_BASE_PORT + d``.
 DAEMON_BASE_PORT = 11511
+#: The verbs whose parser has ``--timeout N``: how long they wait for the node to be discovered
+#: (ros2param's default, 1 s, counts from after the spin time; a loaded machine needs more).
+NODE_WAIT_VERBS = frozenset(('param', verb) for verb in (
+    'delete', 'describe', 'dump', 'get', 'load', 'set'))
+#: Their ``--timeout``: a deadline (they go on as soon as the node is there), not a delay.
+NODE_WAIT_S = 30
 
 
 def find_ros2() -> Optional[str]:
@@ -123,7 +129,7 @@ def ros2_environment(domain_id: int, extra: Optional[Mapping[str, str]] = None
 def ros2_arguments(args: Sequence[str], no_daemon: bool = True,
                    spin_time: float = DEFAULT_SPIN_TIME) -> List[str]:
     """
-    Return ``args`` with ``--no-daemon --spin-time S`` after the verb where the command has them.
+    Return ``args`` with ``--no-daemon --spin-time S`` (and ``--timeout``) where the verb has them.
 
     Parameters
     ----------
@@ -138,15 +144,19 @@ def ros2_arguments(args: Sequence[str], no_daemon: bool = True,
     Returns
     -------
     list of str
-        The arguments.
+        The arguments; the verbs of ``NODE_WAIT_VERBS`` also get ``--timeout NODE_WAIT_S``
+        (unless ``args`` has one), with or without the daemon.
 
     """
     args = [str(arg) for arg in args]
+    added = []
     if no_daemon and tuple(args[:2]) in NO_DAEMON_VERBS:
-        added = [] if '--no-daemon' in args else ['--no-daemon']
+        added += [] if '--no-daemon' in args else ['--no-daemon']
         if '--spin-time' not in args:
             added += ['--spin-time', str(spin_time)]
-        args[2:2] = added
+    if tuple(args[:2]) in NODE_WAIT_VERBS and '--timeout' not in args:
+        added += ['--timeout', str(NODE_WAIT_S)]
+    args[2:2] = added
     return args
 
 
@@ -401,6 +411,40 @@ class Ros2Cli:
         process = Ros2Process(self.command(args, no_daemon), self.env)
         self.processes.append(process)
         return process
+
+    def wait_for_node(self, name: str, timeout: float = 60.0) -> None:
+        """
+        Start the domain's daemon and wait until it has discovered the node ``name``.
+
+        The daemon keeps discovering the graph between commands, so a command run afterwards
+        with ``no_daemon=False`` finds the node at once: no ``--spin-time`` to wait per
+        command, and no "Node not found" when a fresh command's own discovery is slow (the
+        ``lifecycle`` verbs have no ``--timeout`` to wait for the node). :meth:`close` stops
+        the daemon.
+
+        Parameters
+        ----------
+        name : str
+            Fully qualified node name (``/controller``).
+        timeout : float
+            Deadline in wall-clock seconds.
+
+        Raises
+        ------
+        AssertionError
+            If the daemon has not listed the node by the deadline.
+
+        """
+        deadline = time.monotonic() + timeout
+        self.run(['daemon', 'start'], timeout=timeout)
+        listed = ''
+        while time.monotonic() < deadline:
+            listed = self.run(['node', 'list'], timeout=max(1.0, deadline - time.monotonic()),
+                              check=False, no_daemon=False).stdout
+            if name in listed.split():
+                return
+        raise AssertionError(f'the ros2 daemon of domain {self.domain_id} did not discover '
+                             f'{name} within {timeout} s; it lists:\n{listed}')
 
     def daemon_running(self) -> bool:
         """

@@ -3,7 +3,10 @@ The lifecycle controller driven with the real ``ros2 lifecycle`` command line.
 
 ``ros2 run alqg_ros controller_lifecycle`` is a separate process; plant and reference run in
 the test's graph (lockstep, so what the plant does between two CLI calls depends on the
-controller's state only). Skipped without the ros2 command line.
+controller's state only). The ``ros2 lifecycle`` commands go through the domain's daemon once
+it lists ``/controller``, as a user's do: without it each command spent its ``--spin-time``
+(3 s, twice for ``set``) discovering the graph, and still said "Node not found" on a loaded
+machine. Skipped without the ros2 command line.
 """
 
 from alqg_ros.ros.controller_lifecycle_node import ControllerLifecycleNode
@@ -12,12 +15,9 @@ from ros_helpers import overrides, plant_beside_reference, ros_graph
 
 
 def _lifecycle(cli, *args):
-    """Run ``ros2 lifecycle ARGS /controller``; again (3 times at most) if not discovered."""
-    for _ in range(3):
-        result = cli.run(['lifecycle', *args[:1], '/controller', *args[1:]], timeout=60.0,
-                         check=False)
-        if 'Node not found' not in result.stderr:   # discovery under load; nothing changed
-            break
+    """Run ``ros2 lifecycle ARGS /controller`` through the daemon (which knows the node)."""
+    result = cli.run(['lifecycle', *args[:1], '/controller', *args[1:]], timeout=60.0,
+                     check=False, no_daemon=False)
     assert result.returncode == 0, result.stdout + result.stderr
     return result.stdout
 
@@ -39,6 +39,7 @@ def test_lifecycle_controller_runs_only_while_active():
         plant = plant_beside_reference(graph, {'duration': 0.0, 'lockstep_timeout': 60.0})
         node = cli.start(['run', 'alqg_ros', 'controller_lifecycle'])
         assert graph.spin_until(lambda: plant.started, timeout=60.0), node.output()
+        cli.wait_for_node('/controller')
         state = _lifecycle(cli, 'get')
         assert state.startswith('unconfigured'), state
         _set(cli, 'configure')
