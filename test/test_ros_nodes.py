@@ -225,9 +225,11 @@ def test_plant_publishes_clock_and_twist_every_period_steps(graph):
 
 
 def test_plant_alone_lockstep_bad_commands_and_watchdog(graph):
+    # a long watchdog while the test answers steps 0 and 1 by hand (a short one fired there
+    # when the machine was loaded, applying 0 V instead of the command), a short one after
     probe = graph.add(Probe(context=graph.context))
     plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
-        {'duration': 0.0, 'lockstep_timeout': 0.2, 'diagnostics_period': 1})))
+        {'duration': 0.0, 'lockstep_timeout': 60.0, 'diagnostics_period': 1})))
     assert graph.spin_until(lambda: plant.started)
     assert graph.spin_until(lambda: len(probe.received['joint_states']) == 1)
     core = Plant(PlantConfig())
@@ -249,9 +251,10 @@ def test_plant_alone_lockstep_bad_commands_and_watchdog(graph):
         probe.pub['command'].publish(conversions.Float64MultiArray(data=data))
     probe.pub['command'].publish(b'\x00\x01\x00\x00\x05')  # not a Float64MultiArray
     assert graph.spin_until(lambda: plant.counters['commands_rejected'] == 6)
-    assert len(probe.received['joint_states']) == 2 or plant.counters['commands_missed'] > 0
+    assert len(probe.received['joint_states']) == 2 and plant.counters['commands_missed'] == 0
 
     # watchdog: no command for lockstep_timeout -> 0 V applied for that step, logged once
+    assert plant.set_parameters([Parameter('lockstep_timeout', value=0.2)])[0].successful
     assert graph.spin_until(lambda: plant.counters['commands_missed'] >= 2, timeout=10.0)
     assert plant.counters['watchdog_trips'] == 1
     assert graph.spin_until(lambda: len(probe.received['joint_states']) >= 3)
