@@ -6,7 +6,6 @@ from pathlib import Path
 import signal
 import subprocess
 import sys
-import time
 
 from alqg_ros.core.simulation import run_offline
 from alqg_ros.experiments.outputs import read_series_npz
@@ -14,6 +13,7 @@ from alqg_ros.experiments.scenario_file import load_scenario
 from alqg_ros.ros.domain import release_domain_id, reserve_domain_id
 from alqg_ros.ros.parameters import read_params_file
 import numpy as np
+from process_helpers import LineReader
 import pytest
 import yaml
 
@@ -145,25 +145,23 @@ def test_signal_stops_every_child_cleanly(tmp_path, sig):
     process = subprocess.Popen(
         [sys.executable, '-m', 'alqg_ros.cli.main', 'run', '--scenario', 'known',
          '--mode', 'realtime', '--duration', '20', '--out', str(out), '--no-plots'],
-        cwd=str(ROOT), env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        cwd=str(ROOT), env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+        text=True)
+    stderr = LineReader(process.stderr)   # a deadline even while the run prints nothing
     try:
-        deadline = time.monotonic() + 120
-        lines = []
-        for line in process.stderr:
-            lines.append(line)
-            if '/20000 steps' in line or time.monotonic() > deadline:
-                break
-        assert any('/20000 steps' in line for line in lines), ''.join(lines[-20:])
+        progress = stderr.wait_for('/20000 steps', timeout=120.0)
+        assert progress is not None, stderr.text()[-3000:]
         marker = str(out / 'known' / 'ros_params.yaml')
         assert len(_processes_mentioning(marker)) == 3
         process.send_signal(sig)
-        rest = process.communicate(timeout=60)[1]
+        process.wait(timeout=60)
+        stderr.join(timeout=30)
     finally:
         if process.poll() is None:
             process.kill()
             process.wait()
     assert process.returncode == 130
-    assert 'interrupted' in rest
+    assert 'interrupted' in stderr.text(), stderr.text()[-3000:]
     assert _processes_mentioning(marker) == []
 
 

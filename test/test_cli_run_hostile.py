@@ -11,13 +11,20 @@ from pathlib import Path
 import signal
 import subprocess
 import sys
-import threading
 import time
 
+from process_helpers import alive, descendants, LineReader
 import pytest
 
 
 ROOT = Path(__file__).resolve().parents[1]
+#: Simulated seconds of the runs that are killed midway: long enough that a run on a loaded
+#: machine is still going when it is killed (the kill follows the first progress line, at a
+#: tenth of the steps, so load slows both alike), short enough that this first line (printed
+#: every tenth of the steps) comes after ~3 s, not after the ~13 s of a 120 s run.
+LONG_RUN_S = 30
+#: The first progress line of such a run (``known: 3000/30000 steps``).
+FIRST_PROGRESS = f'/{LONG_RUN_S * 1000} steps'
 
 
 def _env():
@@ -26,67 +33,29 @@ def _env():
     return env
 
 
-def _descendants(pid):
-    """Return the PIDs of every living descendant of ``pid`` (from /proc)."""
-    parents = {}
-    for entry in os.listdir('/proc'):
-        if entry.isdigit():
-            try:
-                fields = Path(f'/proc/{entry}/stat').read_text().rsplit(')', 1)[1].split()
-            except OSError:
-                continue
-            if fields[0] != 'Z':
-                parents.setdefault(int(fields[1]), []).append(int(entry))
-    found, todo = [], [pid]
-    while todo:
-        for child in parents.get(todo.pop(), []):
-            found.append(child)
-            todo.append(child)
-    return found
-
-
-def _alive(pid):
-    try:
-        state = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != 'Z'
-
-
 class _Run:
     """``alqg run`` as a user starts it (``-P``: like the console script, no cwd on sys.path)."""
 
     def __init__(self, args, cwd):
-        self.lines = []
         self.proc = subprocess.Popen(
             [sys.executable, '-P', '-m', 'alqg_ros.cli.main', 'run', *args], cwd=str(cwd),
             env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-        self._thread = threading.Thread(target=self._read, daemon=True)
-        self._thread.start()
-
-    def _read(self):
-        for line in self.proc.stderr:
-            self.lines.append((time.monotonic(), line.rstrip('\n')))
+        self.stderr = LineReader(self.proc.stderr)
 
     def wait_for(self, text, timeout=120.0):
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            for stamp, line in list(self.lines):
-                if text in line:
-                    return stamp
-            if self.proc.poll() is not None and not self._thread.is_alive():
-                break
-            time.sleep(0.05)
-        raise AssertionError(f'{text!r} not seen; output:\n' + self.output())
+        stamp = self.stderr.wait_for(text, timeout)
+        if stamp is None:
+            raise AssertionError(f'{text!r} not seen; output:\n' + self.output())
+        return stamp
 
     def output(self):
-        return '\n'.join(line for _, line in self.lines)
+        return self.stderr.text()
 
     def stop(self):
         if self.proc.poll() is None:
             self.proc.kill()
         self.proc.wait()
-        self._thread.join(5)
+        self.stderr.join(5)
 
 
 @pytest.fixture
@@ -103,19 +72,19 @@ def hostile_cwd(tmp_path):
 
 def test_sigkill_of_alqg_run_leaves_no_child_and_the_cwd_is_not_imported(hostile_cwd):
     cwd, root = hostile_cwd
-    run = _Run(['--scenario', 'known', '--duration', '120', '--no-plots',
+    run = _Run(['--scenario', 'known', '--duration', str(LONG_RUN_S), '--no-plots',
                 '--out', str(root / 'out'), '--record', str(root / 'bags')], cwd)
     try:
         run.wait_for('lockstep run of')
-        run.wait_for('/1200')  # a tenth of the steps: every node is running
-        children = _descendants(run.proc.pid)
+        run.wait_for(FIRST_PROGRESS)  # a tenth of the steps: every node is running
+        children = descendants(run.proc.pid)
         assert len(children) >= 3, children  # reference, controller, plant (+ bag writer)
         run.proc.send_signal(signal.SIGKILL)
         run.proc.wait()
         deadline = time.monotonic() + 30.0
-        while any(_alive(pid) for pid in children) and time.monotonic() < deadline:
+        while any(alive(pid) for pid in children) and time.monotonic() < deadline:
             time.sleep(0.05)
-        survivors = [pid for pid in children if _alive(pid)]
+        survivors = [pid for pid in children if alive(pid)]
     finally:
         run.stop()
     assert survivors == [], survivors
@@ -125,11 +94,11 @@ def test_sigkill_of_alqg_run_leaves_no_child_and_the_cwd_is_not_imported(hostile
 
 
 def test_a_killed_node_is_named_at_once(tmp_path):
-    run = _Run(['--scenario', 'known', '--duration', '120', '--no-plots',
+    run = _Run(['--scenario', 'known', '--duration', str(LONG_RUN_S), '--no-plots',
                 '--out', str(tmp_path / 'out')], tmp_path)
     try:
-        run.wait_for('/1200')
-        controller = [pid for pid in _descendants(run.proc.pid)
+        run.wait_for(FIRST_PROGRESS)
+        controller = [pid for pid in descendants(run.proc.pid)
                       if b'controller_node' in Path(f'/proc/{pid}/cmdline').read_bytes()]
         assert len(controller) == 1
         killed_at = time.monotonic()

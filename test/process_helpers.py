@@ -1,0 +1,142 @@
+"""
+Helpers of the tests that start processes: their descendants, and their output read with deadlines.
+
+:func:`descendants` walks ``/proc`` (Linux). :class:`LineReader` reads a pipe in a thread, so
+that a test waits for a line with a deadline (``for line in process.stderr`` blocks for as long
+as the process prints nothing, however long that is) and still has the whole output afterwards.
+"""
+
+import os
+from pathlib import Path
+import threading
+import time
+from typing import IO, List, Optional, Tuple
+
+
+def _stat_fields(pid: str) -> Optional[List[str]]:
+    """Return the fields of ``/proc/PID/stat`` after the command name, None if it is gone."""
+    try:
+        return Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    except OSError:
+        return None
+
+
+def descendants(pid: int) -> List[int]:
+    """
+    Return the process ids of every living (not zombie) descendant of ``pid``.
+
+    Parameters
+    ----------
+    pid : int
+        The ancestor.
+
+    Returns
+    -------
+    list of int
+        Children first, then their children, and so on.
+
+    """
+    parents = {}
+    for entry in os.listdir('/proc'):
+        if entry.isdigit():
+            fields = _stat_fields(entry)
+            if fields is not None and fields[0] != 'Z':
+                parents.setdefault(int(fields[1]), []).append(int(entry))
+    found, todo = [], [pid]
+    while todo:
+        for child in parents.get(todo.pop(), []):
+            found.append(child)
+            todo.append(child)
+    return found
+
+
+def alive(pid: int) -> bool:
+    """
+    Return whether process ``pid`` exists and is not a zombie.
+
+    Parameters
+    ----------
+    pid : int
+        The process id.
+
+    Returns
+    -------
+    bool
+        True while it runs (or sleeps, or is stopped).
+
+    """
+    fields = _stat_fields(str(pid))
+    return fields is not None and fields[0] != 'Z'
+
+
+class LineReader:
+    """
+    The lines of a text pipe, read by a daemon thread until end of file, with their times.
+
+    Parameters
+    ----------
+    stream : file object
+        A text pipe (``Popen(..., stderr=subprocess.PIPE, text=True).stderr``).
+
+    """
+
+    def __init__(self, stream: IO[str]) -> None:
+        """Start reading ``stream``."""
+        self.lines: List[Tuple[float, str]] = []
+        self._thread = threading.Thread(target=self._read, args=(stream,), daemon=True)
+        self._thread.start()
+
+    def _read(self, stream: IO[str]) -> None:
+        for line in stream:
+            self.lines.append((time.monotonic(), line.rstrip('\n')))
+
+    def text(self) -> str:
+        """
+        Return the lines read so far.
+
+        Returns
+        -------
+        str
+            The lines joined with newlines.
+
+        """
+        return '\n'.join(line for _, line in list(self.lines))
+
+    def wait_for(self, text: str, timeout: float) -> Optional[float]:
+        """
+        Wait until a line contains ``text``, the pipe is closed or ``timeout`` passed.
+
+        Parameters
+        ----------
+        text : str
+            What a line must contain.
+        timeout : float
+            Deadline in wall-clock seconds.
+
+        Returns
+        -------
+        float or None
+            ``time.monotonic()`` when the line was read; None if it was not.
+
+        """
+        deadline = time.monotonic() + timeout
+        while True:
+            finished = not self._thread.is_alive()
+            for stamp, line in list(self.lines):
+                if text in line:
+                    return stamp
+            if finished or time.monotonic() > deadline:
+                return None
+            time.sleep(0.05)  # polling a list that a thread fills, not synchronising
+
+    def join(self, timeout: float) -> None:
+        """
+        Wait until the pipe is closed (the process and its children exited) or ``timeout``.
+
+        Parameters
+        ----------
+        timeout : float
+            Deadline in wall-clock seconds.
+
+        """
+        self._thread.join(timeout)
