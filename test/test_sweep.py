@@ -7,6 +7,7 @@ by SIGINT and resumed. Runs are short (0.1-0.2 s of simulated time) to keep the 
 """
 
 import collections
+import contextlib
 import json
 import math
 import os
@@ -33,6 +34,7 @@ from alqg_ros.sweep.table import (batch_files, done_runs, merge_batches, prepare
                                   write_batch)
 from dask.distributed import Client
 import numpy as np
+from process_helpers import descendants, LineReader
 import pyarrow.parquet as pq
 import pytest
 import yaml
@@ -63,12 +65,13 @@ def _env():
     return dict(os.environ, PYTHONPATH=str(ROOT), OPENBLAS_NUM_THREADS='1')
 
 
-def _wait_for(condition, what, process=None):
+def _wait_for(condition, what, process=None, output=None):
     deadline = time.monotonic() + DEADLINE
     while not condition():
         if process is not None and process.poll() is not None:
+            text = output() if output else process.stderr.read() if process.stderr else ''
             raise AssertionError(f'{what}: the process ended first with {process.returncode}: '
-                                 f'{process.stderr.read() if process.stderr else ""}')
+                                 f'{text}')
         if time.monotonic() > deadline:
             raise AssertionError(f'{what}: not reached within {DEADLINE} s')
         time.sleep(0.02)   # polling interval of a condition with a deadline, not a delay
@@ -305,29 +308,46 @@ def test_a_worker_killed_mid_sweep_loses_no_run_and_duplicates_none(tmp_path, da
 
 
 def test_sigint_then_the_same_command_resumes_and_skips_what_is_done(tmp_path):
-    spec = _write_spec(tmp_path, duration=0.2, samples=15)   # 30 runs, 15 tasks of 2
+    # Once two batches are written the worker processes are stopped (SIGSTOP) until the sweep
+    # has taken the interrupt: on a loaded machine the worker had computed every run while the
+    # client was descheduled, the client wrote all 15 batches in a burst, and the test's
+    # SIGINT came after the sweep had finished (exit 0, 30 of 30 runs done).
+    spec = _write_spec(tmp_path, duration=0.2, samples=25)   # 50 runs, 25 tasks of 2
     out = tmp_path / 'out'
     command = _sweep_command(spec, out, '--workers', '1', '--batch-size', '2')
-    first = _start(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = _start(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    first_err = LineReader(first.stderr)
     try:
-        _wait_for(lambda: len(batch_files(out)) >= 2, 'two batches written', first)
-        first.send_signal(signal.SIGINT)
-        _, stderr = first.communicate(timeout=DEADLINE)
+        _wait_for(lambda: len(batch_files(out)) >= 2, 'two batches written', first,
+                  first_err.text)
+        workers = descendants(first.pid)   # the LocalCluster's worker (and its helpers)
+        for pid in workers:
+            os.kill(pid, signal.SIGSTOP)
+        try:
+            first.send_signal(signal.SIGINT)
+            assert first_err.wait_for('interrupted', DEADLINE) is not None, first_err.text()
+        finally:
+            for pid in workers:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(pid, signal.SIGCONT)
+        first.wait(timeout=DEADLINE)
+        first_err.join(timeout=30)
     finally:
         _stop(first)
-    assert first.returncode == 130, stderr
-    assert 'interrupted' in stderr and 'the same command resumes' in stderr
+    assert workers, 'the sweep started no worker process'
+    assert first.returncode == 130, first_err.text()
+    assert 'the same command resumes' in first_err.text()
     done, next_session = done_runs(out)
-    assert 4 <= len(done) < 30 and next_session == 1
+    assert 4 <= len(done) < 50 and next_session == 1
     second = _start(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         stdout, stderr = second.communicate(timeout=DEADLINE)
     finally:
         _stop(second)
     assert second.returncode == 0, stderr
-    assert f'resuming {out}: {len(done)} of 30 runs done, {30 - len(done)} to go' in stderr
+    assert f'resuming {out}: {len(done)} of 50 runs done, {50 - len(done)} to go' in stderr
     table = pq.read_table(out / 'results.parquet')
-    assert table.column('run_id').to_pylist() == list(range(30))
+    assert table.column('run_id').to_pylist() == list(range(50))
     sessions = dict(zip(table.column('run_id').to_pylist(),
                         table.column('session').to_pylist()))
     assert {run for run, session in sessions.items() if session == 0} == done
