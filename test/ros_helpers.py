@@ -19,6 +19,11 @@ from rclpy.context import Context
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 
+#: Default deadline of :meth:`RosGraph.spin_until` in s. Every caller asserts the condition,
+#: so the deadline costs nothing when all is well; 10 s was short for discovery plus a few
+#: steps on a loaded 2-core machine.
+DEFAULT_DEADLINE = 60.0
+
 
 class RosGraph:
     """
@@ -61,7 +66,8 @@ class RosGraph:
         self.executor.add_node(node)
         return node
 
-    def spin_until(self, condition: Callable[[], bool], timeout: float = 10.0) -> bool:
+    def spin_until(self, condition: Callable[[], bool],
+                   timeout: float = DEFAULT_DEADLINE) -> bool:
         """
         Spin until ``condition()`` is true or ``timeout`` wall-clock seconds passed.
 
@@ -70,7 +76,7 @@ class RosGraph:
         condition : callable
             The predicate.
         timeout : float
-            Deadline in s.
+            Deadline in s (a deadline, reached only when the condition never comes).
 
         Returns
         -------

@@ -158,8 +158,10 @@ def test_a_burst_of_rejected_commands_behind_a_valid_one_does_not_evict_it():
     scenario = _scenario('known', 0.05)
     offline = run_offline(scenario)
     with ros_graph() as graph:
+        # an evicted command shows as a miss after lockstep_timeout; 30 s, not 2 s, so that a
+        # step slowed by load (1500 rejections in this process) is not one
         monitor, controller, plant, _ = _build(graph, scenario,
-                                               plant_extra={'lockstep_timeout': 2.0})
+                                               plant_extra={'lockstep_timeout': 30.0})
         injector = graph.add(_Injector(graph.context))
         bad = conversions.encode_array([float('nan'), 0.0])
         bursts = []

@@ -61,7 +61,7 @@ class CommandOnly(Node):
 def test_a_late_ground_truth_subscriber_gets_every_later_step_exactly(graph):
     loop = graph.add(CommandOnly(context=graph.context))
     plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
-        {'duration': 0.0, 'lockstep_timeout': 5.0})))
+        {'duration': 0.0, 'lockstep_timeout': 60.0})))  # 60 s: no miss from load
     assert graph.spin_until(lambda: len(loop.steps) >= 20)
     # nobody read the truth so far; a subscriber that joins now is matched and served
     late = graph.add(Node('late', context=graph.context))

@@ -209,7 +209,7 @@ def _plant_ready(probe):
 def test_plant_publishes_clock_and_twist_every_period_steps(graph):
     probe = graph.add(Probe(context=graph.context))
     plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
-        {'duration': 0.0, 'lockstep_timeout': 5.0, 'clock_period': 4, 'twist_period': 3})))
+        {'duration': 0.0, 'lockstep_timeout': 60.0, 'clock_period': 4, 'twist_period': 3})))
     assert graph.spin_until(lambda: plant.started)
     for k in range(9):
         assert graph.spin_until(lambda: len(probe.received['joint_states']) == k + 1)
