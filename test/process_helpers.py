@@ -4,13 +4,17 @@ Helpers of the tests that start processes: their descendants, and their output r
 :func:`descendants` walks ``/proc`` (Linux). :class:`LineReader` reads a pipe in a thread, so
 that a test waits for a line with a deadline (``for line in process.stderr`` blocks for as long
 as the process prints nothing, however long that is) and still has the whole output afterwards.
+:func:`sigint_as_in_a_terminal` starts a child that takes Ctrl-C even when the test process was
+itself started ignoring SIGINT (a background job of a non-interactive shell, ``nohup``).
 """
 
+import contextlib
 import os
 from pathlib import Path
+import signal
 import threading
 import time
-from typing import IO, List, Optional, Tuple
+from typing import IO, Iterator, List, Optional, Tuple
 
 
 def _stat_fields(pid: str) -> Optional[List[str]]:
@@ -67,6 +71,34 @@ def alive(pid: int) -> bool:
     """
     fields = _stat_fields(str(pid))
     return fields is not None and fields[0] != 'Z'
+
+
+@contextlib.contextmanager
+def sigint_as_in_a_terminal() -> Iterator[None]:
+    """
+    Start the children of the block with SIGINT at its default, as a shell's foreground job.
+
+    A process that ignores SIGINT passes the ignoring on to every child it starts (a caught
+    signal is reset to the default at ``exec``, an ignored one stays ignored), and Python keeps
+    an ignored SIGINT ignored. pytest started as ``./tools/test &`` from a script therefore
+    starts children that never see the SIGINT a test sends them. Inside the block this process
+    catches SIGINT (Python's default handler) instead of ignoring it; the ignoring is restored
+    on leaving.
+
+    Yields
+    ------
+    None
+        Start the child (``subprocess.Popen``) inside the block.
+
+    """
+    ignored = signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+    if ignored:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        if ignored:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 class LineReader:

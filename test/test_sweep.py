@@ -34,7 +34,7 @@ from alqg_ros.sweep.table import (batch_files, done_runs, merge_batches, prepare
                                   write_batch)
 from dask.distributed import Client
 import numpy as np
-from process_helpers import descendants, LineReader
+from process_helpers import descendants, LineReader, sigint_as_in_a_terminal
 import pyarrow.parquet as pq
 import pytest
 import yaml
@@ -87,14 +87,23 @@ def _stop(process):
 
 
 def _start(args, **kwargs):
-    return subprocess.Popen(args, cwd=ROOT, env=_env(), start_new_session=True, **kwargs)
+    with sigint_as_in_a_terminal():   # Ctrl-C reaches it even when pytest ignores SIGINT
+        return subprocess.Popen(args, cwd=ROOT, env=_env(), start_new_session=True, **kwargs)
 
 
-def _rows_by_worker(out_dir):
-    workers = collections.Counter()
-    for path in batch_files(out_dir):
-        workers.update(pq.read_table(path, columns=['worker']).column('worker').to_pylist())
-    return workers
+class _RowsByWorker:
+    """Rows per worker of the batches written so far; each (finished) file is read once."""
+
+    def __init__(self, out_dir):
+        self.out_dir = out_dir
+        self.workers = {}
+
+    def __call__(self):
+        for path in batch_files(self.out_dir):
+            if path not in self.workers:   # polled often: a cheap poll notices a batch soon
+                self.workers[path] = pq.read_table(path, columns=['worker']).column(
+                    'worker').to_pylist()
+        return collections.Counter(w for names in self.workers.values() for w in names)
 
 
 def _address(scheduler_file):
@@ -288,11 +297,12 @@ def test_a_worker_killed_mid_sweep_loses_no_run_and_duplicates_none(tmp_path, da
                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         victim_id = f':{victim.pid}'
-        _wait_for(lambda: any(w.endswith(victim_id) for w in _rows_by_worker(out)),
+        rows_by_worker = _RowsByWorker(out)
+        _wait_for(lambda: any(w.endswith(victim_id) for w in rows_by_worker()),
                   'a batch computed by the worker to be killed', sweep)
         os.kill(victim.pid, signal.SIGKILL)
         victim.wait(timeout=30)
-        before = sum(_rows_by_worker(out).values())
+        before = sum(rows_by_worker().values())
         stdout, stderr = sweep.communicate(timeout=DEADLINE)
     finally:
         _stop(sweep)
@@ -309,9 +319,9 @@ def test_a_worker_killed_mid_sweep_loses_no_run_and_duplicates_none(tmp_path, da
 
 def test_sigint_then_the_same_command_resumes_and_skips_what_is_done(tmp_path):
     # Once two batches are written the worker processes are stopped (SIGSTOP) until the sweep
-    # has taken the interrupt: on a loaded machine the worker had computed every run while the
-    # client was descheduled, the client wrote all 15 batches in a burst, and the test's
-    # SIGINT came after the sweep had finished (exit 0, 30 of 30 runs done).
+    # has taken the interrupt, so that runs are left whatever the scheduling (a client that
+    # is descheduled while the worker computes, then writes every batch in a burst, has
+    # finished before a SIGINT sent after "two batches written" arrives).
     spec = _write_spec(tmp_path, duration=0.2, samples=25)   # 50 runs, 25 tasks of 2
     out = tmp_path / 'out'
     command = _sweep_command(spec, out, '--workers', '1', '--batch-size', '2')
