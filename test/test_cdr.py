@@ -182,3 +182,56 @@ def test_array_encoder_bytes_deserialise_to_the_same_message(values):
     data = cdr.encode_float64_multi_array(tuple(values))
     assert deserialize_message(data, Float64MultiArray) == Float64MultiArray(data=values)
     assert list(cdr.read_float64_multi_array(data)) == values
+
+
+def _slow_read(data):
+    return cdr._read_joint_state(data)[0]
+
+
+@given(joint_states(), st.data())
+@settings(max_examples=200, deadline=None)
+def test_a_layout_read_before_gives_the_field_by_field_result(msg, data):
+    """The second message of a layout takes the precompiled path; it reads as the slow path."""
+    cdr.read_joint_state(serialize_message(msg))  # learns the layout
+    again = JointState(header=msg.header, name=msg.name)
+    again.header.stamp.sec = data.draw(st.integers(0, 2 ** 31 - 1))
+    for field in ('position', 'velocity', 'effort'):
+        size = len(getattr(msg, field))
+        setattr(again, field, data.draw(st.lists(st.floats(), min_size=size, max_size=size)))
+    raw = serialize_message(again)
+    assert len(cdr._LAYOUTS) >= 1 and len(raw) in cdr._LAYOUTS
+    fast, slow = cdr.read_joint_state(raw), _slow_read(raw)
+    assert repr(fast) == repr(slow)  # repr: NaN compares unequal to itself
+
+
+@pytest.mark.parametrize('first, second', [
+    # same length, same counts, other names: the names are read again
+    ((('ab', 'cd'), [1.0], [2.0], [3.0]), (('ab', 'ce'), [1.0], [2.0], [3.0])),
+    # same length, same names, the counts moved between the arrays
+    ((('a', 'b'), [1.0, 2.0], [], [3.0]), (('a', 'b'), [], [1.0, 2.0], [3.0])),
+    ((('a', 'b'), [1.0, 2.0], [3.0, 4.0], []), (('a', 'b'), [], [3.0, 4.0], [1.0, 2.0])),
+])
+def test_a_message_of_the_same_length_but_another_layout_is_read_field_by_field(first, second):
+    messages = [JointState(name=list(n), position=p, velocity=v, effort=e)
+                for n, p, v, e in (first, second)]
+    data = [serialize_message(m) for m in messages]
+    assert len(data[0]) == len(data[1])
+    for raw, msg in zip(data + data, messages + messages):  # each one after the other
+        fields = cdr.read_joint_state(raw)
+        assert fields == _slow_read(raw)
+        assert fields.names == tuple(msg.name) and list(fields.effort) == list(msg.effort)
+
+
+def test_the_layout_cache_stays_bounded_by_ever_new_lengths():
+    for size in range(3 * cdr._MAX_LAYOUTS):
+        cdr.read_joint_state(serialize_message(JointState(position=[1.0] * size)))
+        assert len(cdr._LAYOUTS) <= cdr._MAX_LAYOUTS
+
+
+def test_a_truncated_message_of_a_known_layout_is_still_malformed():
+    data = serialize_message(conversions.state_message(5, [1.0, 2.0, 3.0, 4.0], [0.5, 0.25]))
+    cdr.read_joint_state(data)
+    _check_truncations(data, cdr.read_joint_state)
+    cdr.read_joint_state(data)
+    with pytest.raises(cdr.MalformedMessage):
+        cdr.read_joint_state(data[:len(data) - 20])

@@ -24,11 +24,13 @@ nothing else.
 The writers (:class:`JointStateEncoder`, :func:`encode_float64_multi_array`,
 :func:`encode_clock`) produce the bytes rclpy's ``serialize_message`` produces for the same
 message, without its trailing padding, for ``Publisher.publish(bytes)``: filling and
-converting a Python message costs 9-12 us a publication, these 2-3 us.
+converting a Python message costs 9-12 us a publication, these 1-1.5 us (one precompiled
+:class:`struct.Struct` per layout). A JointState layout read before is read the same way
+(:func:`read_joint_state`).
 """
 
 import struct
-from typing import NamedTuple, Tuple
+from typing import Dict, NamedTuple, Tuple
 
 from alqg_ros.core.errors import ShapeError
 
@@ -129,9 +131,30 @@ def _doubles(data: bytes, pos: int, end: int, what: str) -> Tuple[Tuple[float, .
     return struct.unpack_from(f'<{count}d', data, pos), pos + 8 * count
 
 
+class _Layout(NamedTuple):
+    """Where the fields of one JointState layout sit (see :func:`read_joint_state`)."""
+
+    prefix: bytes             # data[12:start]: frame_id, the name count and the names
+    start: int                # offset of the position count
+    tail: struct.Struct       # from start: three counted double arrays with their padding
+    counts: Tuple[int, int, int]
+    count_at: Tuple[int, int, int]   # where the three counts are in tail's values
+    names: Tuple[str, ...]
+
+
+#: JointState layouts read before, by message length (bounded: see _learn_layout).
+_LAYOUTS: Dict[int, _Layout] = {}
+_MAX_LAYOUTS = 16
+
+
 def read_joint_state(data: bytes) -> JointStateFields:
     """
     Read a serialised ``sensor_msgs/JointState``.
+
+    A message of a length seen before whose bytes from the frame to the last name, and whose
+    array counts, equal the earlier message's has the same layout: its stamp and arrays are
+    unpacked with one precompiled :class:`struct.Struct` (about 1.5 us instead of 7 us here),
+    and the result is what the field-by-field read returns (test/test_cdr.py proves it).
 
     Parameters
     ----------
@@ -151,6 +174,24 @@ def read_joint_state(data: bytes) -> JointStateFields:
         If the encapsulation is not plain little-endian CDR.
 
     """
+    layout = _LAYOUTS.get(len(data)) if type(data) is bytes else None
+    if (layout is not None and data[:2] == CDR_LE
+            and data[12:layout.start] == layout.prefix):
+        values = layout.tail.unpack_from(data, layout.start)
+        at = layout.count_at
+        if (values[at[0]], values[at[1]], values[at[2]]) == layout.counts:
+            sec, nanosec = _STAMP.unpack_from(data, 4)
+            return JointStateFields(sec * 1_000_000_000 + nanosec, layout.names,
+                                    values[at[0] + 1:at[1]], values[at[1] + 1:at[2]],
+                                    values[at[2] + 1:])
+    fields, start = _read_joint_state(data)
+    if type(data) is bytes:
+        _learn_layout(data, fields, start)
+    return fields
+
+
+def _read_joint_state(data: bytes) -> Tuple[JointStateFields, int]:
+    """Read a JointState field by field; return it and the offset of the position count."""
     end = _header(data, 'JointState')
     if end < 12:
         raise _short('JointState.header.stamp', 4, 8, end)
@@ -164,11 +205,37 @@ def read_joint_state(data: bytes) -> JointStateFields:
     for _ in range(count):
         text, pos = _string(data, pos, end, 'JointState.name')
         names.append(text)
+    start = pos
     position, pos = _doubles(data, pos, end, 'JointState.position')
     velocity, pos = _doubles(data, pos, end, 'JointState.velocity')
     effort, pos = _doubles(data, pos, end, 'JointState.effort')
     return JointStateFields(sec * 1_000_000_000 + nanosec, tuple(names), position, velocity,
-                            effort)
+                            effort), start
+
+
+def _learn_layout(data: bytes, fields: JointStateFields, start: int) -> None:
+    """Remember the layout of a JointState just read (``start``: its position count)."""
+    if len(_LAYOUTS) >= _MAX_LAYOUTS:
+        _LAYOUTS.clear()  # a stream of ever new layouts: no cache rather than an unbounded one
+    counts = (len(fields.position), len(fields.velocity), len(fields.effort))
+    count_at = (0, 1 + counts[0], 2 + counts[0] + counts[1])
+    _LAYOUTS[len(data)] = _Layout(bytes(data[12:start]), start,
+                                  struct.Struct('<' + _arrays_format(start, counts)), counts,
+                                  count_at, fields.names)
+
+
+def _arrays_format(offset: int, counts: Tuple[int, ...]) -> str:
+    """Return the ``struct`` format of counted double arrays (padding included) at ``offset``."""
+    fmt = ''
+    for count in counts:
+        pad = -(offset - 4) & 3
+        fmt += 'x' * pad + 'I'
+        offset += pad + 4
+        if count:
+            pad = -(offset - 4) & 7
+            fmt += 'x' * pad + f'{count}d'
+            offset += pad + 8 * count
+    return fmt
 
 
 def read_float64_multi_array(data: bytes) -> Tuple[float, ...]:
@@ -212,15 +279,6 @@ def _encode_string(text: str, offset: int) -> bytes:
     return _PAD[-(offset - 4) & 3] + _U32.pack(len(body)) + body
 
 
-def _encode_doubles(values: Tuple[float, ...], offset: int) -> bytes:
-    """Return a CDR sequence<double> (with its alignment padding) that starts at ``offset``."""
-    head = _PAD[-(offset - 4) & 3] + _U32.pack(len(values))
-    if not values:
-        return head
-    offset += len(head)
-    return head + _PAD[-(offset - 4) & 7] + struct.pack(f'<{len(values)}d', *values)
-
-
 class JointStateEncoder:
     """
     Serialise ``sensor_msgs/JointState`` messages with fixed names and frame.
@@ -247,11 +305,22 @@ class JointStateEncoder:
             offset += len(text)
         self._middle = middle
         self._offset = offset
+        self._structs: Dict[Tuple[int, int, int], struct.Struct] = {}
+
+    def _struct(self, counts: Tuple[int, int, int]) -> struct.Struct:
+        """Return the precompiled layout of a message whose three arrays have ``counts``."""
+        layout = self._structs.get(counts)
+        if layout is None:
+            if len(self._structs) >= _MAX_LAYOUTS:
+                self._structs.clear()
+            layout = self._structs[counts] = struct.Struct(
+                f'<4siI{len(self._middle)}s' + _arrays_format(self._offset, counts))
+        return layout
 
     def __call__(self, stamp_ns: int, position: Tuple[float, ...], velocity: Tuple[float, ...],
                  effort: Tuple[float, ...]) -> bytes:
         """
-        Return the bytes of one message.
+        Return the bytes of one message (one precompiled ``struct`` per array lengths).
 
         Parameters
         ----------
@@ -267,13 +336,10 @@ class JointStateEncoder:
 
         """
         sec, nanosec = divmod(stamp_ns, 1_000_000_000)
-        parts = [_HEADER_AND_STAMP.pack(_HEADER, sec, nanosec), self._middle]
-        offset = self._offset
-        for values in (position, velocity, effort):
-            part = _encode_doubles(values, offset)
-            parts.append(part)
-            offset += len(part)
-        return b''.join(parts)
+        counts = (len(position), len(velocity), len(effort))
+        return self._struct(counts).pack(_HEADER, sec, nanosec, self._middle,
+                                         counts[0], *position, counts[1], *velocity,
+                                         counts[2], *effort)
 
 
 def encode_float64_multi_array(values: Tuple[float, ...]) -> bytes:

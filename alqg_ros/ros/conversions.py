@@ -9,7 +9,7 @@ value that crosses DDS arrives bit-identical (CDR carries IEEE doubles).
 """
 
 import math
-from typing import Any, Dict, Iterable, Optional, Sequence, Tuple
+from typing import Any, Dict, Iterable, List, Optional, Sequence, Tuple
 
 from alqg_ros.core.errors import InputTypeError, NonFiniteError, ParameterError, ShapeError
 from alqg_ros.core.timebase import NANOSECONDS_PER_SECOND
@@ -101,8 +101,8 @@ def clock_message(stamp_ns: int) -> Clock:
     return Clock(clock=stamp_from_ns(stamp_ns))
 
 
-def _finite_vector(values: Sequence[float], name: str, length: int,
-                   limit: Optional[float] = None) -> np.ndarray:
+def _finite_floats(values: Sequence[float], name: str, length: int,
+                   limit: Optional[float] = None) -> List[float]:
     """Check that ``values`` holds ``length`` finite floats (below ``limit`` in size)."""
     try:
         floats = [float(v) for v in values]
@@ -116,7 +116,13 @@ def _finite_vector(values: Sequence[float], name: str, length: int,
             raise NonFiniteError(f'{name} must be finite, got {floats}')
         if limit is not None and abs(v) > limit:
             raise ParameterError(f'{name} must lie within +-{limit!r}, got {floats}')
-    return np.array(floats)
+    return floats
+
+
+def _finite_vector(values: Sequence[float], name: str, length: int,
+                   limit: Optional[float] = None) -> np.ndarray:
+    """Return ``values`` as an array after the checks of :func:`_finite_floats`."""
+    return np.array(_finite_floats(values, name, length, limit))
 
 
 def joint_state_message(stamp_ns: int, velocity: Sequence[float],
@@ -296,8 +302,8 @@ def _state(names: Sequence[str], velocity: Sequence[float], effort: Sequence[flo
     """Pick the wheels by name, check the arrays of a state JointState and return ``x``."""
     velocity = _wheels(names, velocity, joints, name, 'velocity')
     effort = _wheels(names, effort, joints, name, 'effort')
-    return np.concatenate((_finite_vector(velocity, f'{name}.velocity', 2, rate_limit),
-                           _finite_vector(effort, f'{name}.effort', 2, torque_limit)))
+    return np.array(_finite_floats(velocity, f'{name}.velocity', 2, rate_limit)
+                    + _finite_floats(effort, f'{name}.effort', 2, torque_limit))
 
 
 def state_from_joint_state(msg: JointState, name: str = 'joint_states',
