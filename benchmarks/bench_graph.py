@@ -192,7 +192,8 @@ def offline_steps_per_second(name: str, duration: float) -> float:
 # --------------------------------------------------------------------------------------------
 
 def graph_in_process(name: str, duration: float, executor_kind: str, monitor: bool = False,
-                     mode: str = 'lockstep') -> Dict[str, object]:
+                     mode: str = 'lockstep',
+                     plant_extra: Optional[Dict[str, object]] = None) -> Dict[str, object]:
     """Run the graph in this process; return steps/s (plant start to end) and plant figures."""
     from rclpy.parameter import Parameter
 
@@ -204,6 +205,7 @@ def graph_in_process(name: str, duration: float, executor_kind: str, monitor: bo
     scenario = dataclasses.replace(load_scenario(name), duration=duration)
     values = scenario_parameters(scenario)
     values['plant'].update({'expected_subscribers': 1 + int(monitor), 'mode': mode})
+    values['plant'].update(plant_extra or {})
     values['controller']['mode'] = mode
     domain = reserve_domain_id()
     context = Context()

@@ -75,6 +75,10 @@
     # [plant] wall-clock s to wait for the controller and the subscribers before step 0; a double
     # in (0.0, 3600.0]
     startup_timeout: 30.0
+    # [plant] realtime: when the 1/dt clock starts, collect garbage once and freeze what is alive
+    # (gc.freeze, process-wide), so that a later collection scans only what the run allocates;
+    # true or false
+    freeze_gc: true
     # [plant] whether the plant process exits after the last step (duration > 0); true or false
     exit_when_done: true
     # [controller] initial model [k_f, k_bw_r, k_bw_l] (the paper adapted: 0.1, 2 pi, 2 pi); a list

@@ -1,6 +1,7 @@
 """The whole graph on private contexts: lockstep equals the offline run, restarts, isolation."""
 
 import dataclasses
+import gc
 import time
 
 from alqg_ros.core.simulation import run_offline
@@ -171,3 +172,7 @@ def test_realtime_in_process_run_completes_and_reports():
         counters['commands_missed'] == scenario.n_steps
     assert np.all(np.isfinite(record.u))
     assert plant.latency_percentiles()['n'] >= 1
+    # freeze_gc (default true): the start-up objects were frozen before the 1/dt timer ran
+    frozen = gc.get_freeze_count()
+    gc.unfreeze()  # leave the test process as it was
+    assert plant.frozen_objects > 1000 and frozen > 0

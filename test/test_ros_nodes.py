@@ -272,7 +272,7 @@ def test_plant_alone_lockstep_bad_commands_and_watchdog(graph):
 def test_plant_alone_realtime_counts_every_tick(graph):
     probe = graph.add(Probe(context=graph.context))
     plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
-        {'duration': 0.05, 'mode': 'realtime', 'command_timeout': 0.5})))
+        {'duration': 0.05, 'mode': 'realtime', 'command_timeout': 0.5, 'freeze_gc': False})))
     # echo a zero command for every measurement, as a trivial controller
     probe.create_subscription(
         conversions.JointState, topic('joint_states'),
@@ -285,6 +285,7 @@ def test_plant_alone_realtime_counts_every_tick(graph):
         + counters['commands_missed'] == 50
     assert counters['commands_applied'] >= 1
     assert plant.latency_percentiles()['n'] >= 1
+    assert plant.frozen_objects == 0  # freeze_gc false: the process's collector is left alone
 
 
 # --------------------------------------------------------------------------------------------

@@ -4,6 +4,7 @@ Helpers shared by the alqg_ros nodes: throttled logging, running a node from ``m
 Nothing here knows about the control problem.
 """
 
+import gc
 import signal
 import sys
 import time
@@ -162,6 +163,30 @@ def flush_publishers(node: Any, timeout: float = 5.0) -> bool:
         except Exception:  # a publisher already destroyed or an rmw without the call
             acked = False
     return acked
+
+
+def freeze_startup_objects() -> int:
+    """
+    Collect garbage once, then freeze every object alive (``gc.freeze``) before a loop starts.
+
+    A node process holds some 50,000 objects tracked by the collector after start-up (rclpy,
+    numpy, scipy, the nodes); a full collection then scans all of them, about 10 ms here, which
+    at 1 kHz is ten periods without a command. Frozen objects sit in the permanent generation
+    and are never scanned again, so a later collection (of any generation) scans only what was
+    allocated since: about 1 us (``benchmarks/bench_gc_freeze.py`` prints both).
+    Frozen objects that become garbage are still freed by reference counting; only reference
+    cycles among them are never collected, and the start-up's own cycles were collected just
+    before.
+
+    Returns
+    -------
+    int
+        The number of frozen objects (``gc.get_freeze_count()``).
+
+    """
+    gc.collect()
+    gc.freeze()
+    return gc.get_freeze_count()
 
 
 def make_executor(context: Any, kind: str = 'events') -> Any:
@@ -324,6 +349,7 @@ def run_nodes(factories: Sequence[Callable[..., Any]], argv: Optional[Sequence[s
         executor = make_executor(context)
         for node in nodes:
             executor.add_node(node)
+        freeze_startup_objects()  # start-up is over: no full collection scans it again
         spin_until_stopped(executor, nodes[0], lambda: stopping['flag'] or (
             done is not None and done(nodes)))
     except (KeyboardInterrupt, ExternalShutdownException):

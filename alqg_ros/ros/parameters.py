@@ -421,6 +421,10 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     ParamSpec('startup_timeout', 'double', 30.0,
               'wall-clock s to wait for the controller and the subscribers before step 0',
               0.0, 3600.0, low_open=True),
+    ParamSpec('freeze_gc', 'bool', True,
+              'realtime: when the 1/dt clock starts, collect garbage once and freeze what is '
+              'alive (gc.freeze, process-wide), so that a later collection scans only what the '
+              'run allocates'),
     ParamSpec('exit_when_done', 'bool', True,
               'whether the plant process exits after the last step (duration > 0)'),
 ] + _robot_specs() + _joint_specs() + _plant_kind_specs())

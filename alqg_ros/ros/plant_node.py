@@ -68,8 +68,8 @@ from alqg_ros.core.timebase import period_ns, step_count, step_from_stamp_ns, st
 from alqg_ros.ros import conversions
 from alqg_ros.ros.applied_command import AppliedCommandEncoder
 from alqg_ros.ros.measurement_resend import MeasurementResend
-from alqg_ros.ros.node_common import (publish_if_subscribed, run_node, subscriber_nodes,
-                                      ThrottledLog)
+from alqg_ros.ros.node_common import (freeze_startup_objects, publish_if_subscribed, run_node,
+                                      subscriber_nodes, ThrottledLog)
 from alqg_ros.ros.odometry_conversions import Odometry, odometry_message
 from alqg_ros.ros.parameters import (declare_node_parameters, plant_config, PLANT_PARAMETERS,
                                      wheel_joints)
@@ -180,6 +180,8 @@ class PlantNode(Node):
         self.started_at: Optional[float] = None
         self.finished_at: Optional[float] = None
         self._named_ready_since: Optional[float] = None   # wait_for_subscribers all seen
+        #: Objects frozen when the realtime clock started (``freeze_gc``; 0 before or without).
+        self.frozen_objects = 0
         self._startup_timer = self.create_timer(0.005, self._check_startup, clock=self._steady)
         self._pending_timer = None
         self._step_timer = None
@@ -433,6 +435,10 @@ class PlantNode(Node):
         self.latency.add(now - self._published_at)
         self.counters['commands_applied'] += 1
         self._latest_command = u
+        if self._values['freeze_gc']:
+            # before the 1/dt timer exists: a full collection of the start-up objects (~10 ms,
+            # ten periods) can never interrupt the loop (node_common.freeze_startup_objects)
+            self.frozen_objects = freeze_startup_objects()
         self.get_logger().info('first command arrived: realtime clock started')
         self._apply(u)
         if not self._done:
