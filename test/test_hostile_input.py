@@ -9,14 +9,18 @@ import os
 import subprocess
 import sys
 import textwrap
+import time
 
 from alqg_ros.core.simulation import run_offline
 from alqg_ros.core.timebase import step_stamp_ns
 from alqg_ros.ros import conversions
 from alqg_ros.ros.applied_command import applied_command_from_cdr, AppliedCommandEncoder
+from alqg_ros.ros.controller_node import ControllerNode
+from alqg_ros.ros.parameters import scenario_parameters
 from alqg_ros.ros.plant_node import PlantNode
 from alqg_ros.ros.qos import qos, topic
-from alqg_ros.ros.stamp_sequence import AHEAD, IN_SEQUENCE, STALE, stamp_verdict
+from alqg_ros.ros.stamp_sequence import (AHEAD, IN_SEQUENCE, may_start_new_run, STALE,
+                                         stamp_verdict)
 import numpy as np
 import pytest
 from rclpy.node import Node
@@ -34,6 +38,13 @@ DT_NS = 1_000_000
     (10 ** 18, 5 * DT_NS, 100, AHEAD)])
 def test_stamp_verdict(stamp, last, jump, verdict):
     assert stamp_verdict(stamp, last, DT_NS, jump) == verdict
+
+
+@pytest.mark.parametrize('stamp, last, may', [
+    (5 * DT_NS, 5 * DT_NS, False), (0, 5 * DT_NS, True), (4 * DT_NS, 5 * DT_NS, True),
+    (9 * DT_NS, 5 * DT_NS, True), (0, None, True)])
+def test_only_a_repeat_of_the_last_stamp_cannot_start_a_new_run(stamp, last, may):
+    assert may_start_new_run(stamp, last) == may
 
 
 def test_applied_command_round_trip_and_refusals():
@@ -55,6 +66,13 @@ class _Injector(Node):
         self.command = self.create_publisher(conversions.Float64MultiArray, topic('command'),
                                              qos('command'))
         self.encode = conversions.StateEncoder()
+        self.reference = self.create_publisher(conversions.JointState, topic('reference'),
+                                               qos('reference'))
+        self.encode_setpoint = conversions.SetpointEncoder()
+        self.commands = []
+        self.command_reader = self.create_subscription(
+            conversions.Float64MultiArray, topic('command'), self.commands.append, qos('command'),
+            raw=True)
 
 
 def test_forged_measurement_stamps_change_nothing_and_are_counted():
@@ -179,3 +197,43 @@ def test_a_burst_of_rejected_commands_behind_a_valid_one_does_not_evict_it():
     assert plant.counters['commands_missed'] == 0
     assert plant.counters['commands_rejected'] == 5 * 1500
     _assert_equal_to_offline(record, offline)
+
+
+def test_a_copy_of_an_answered_measurement_after_the_holdoff_starts_no_new_run():
+    # The CI failure of a flood run: the plant's command was held back past restart_holdoff,
+    # the plant re-published its pending measurement, and the controller took the copy of a
+    # step it had answered for a new run, which then waited for a set-point already used.
+    # Here the test is the plant: it answers nothing for longer than the holdoff, then sends
+    # the copy, then the next step.
+    holdoff = 0.2
+    values = scenario_parameters(_scenario('known', 0.05))['controller']
+    values['restart_holdoff'] = holdoff
+    with ros_graph() as graph:
+        controller = graph.add(ControllerNode(context=graph.context,
+                                              parameter_overrides=overrides(values)))
+        plant = graph.add(_Injector(graph.context))
+        assert graph.spin_until(lambda: plant.joints.get_subscription_count() >= 1
+                                and plant.reference.get_subscription_count() >= 1
+                                and plant.command_reader.get_publisher_count() >= 2,
+                                timeout=30.0)
+        dt = values['dt']
+
+        def step(k, measurement_stamp=None):
+            stamp = step_stamp_ns(k, dt)
+            plant.reference.publish(plant.encode_setpoint(stamp, [10.0, 10.0]))
+            plant.joints.publish(plant.encode(stamp if measurement_stamp is None
+                                              else measurement_stamp, [1.0, 1.0, 0.0, 0.0]))
+
+        for k in range(5):
+            step(k)
+            assert graph.spin_until(lambda: len(plant.commands) == k + 1, timeout=30.0)
+        quiet_until = time.monotonic() + 2 * holdoff
+        assert graph.spin_until(lambda: time.monotonic() > quiet_until, timeout=30.0)
+        assert len(plant.commands) == 5
+        plant.joints.publish(plant.encode(step_stamp_ns(4, dt), [1.0, 1.0, 0.0, 0.0]))
+        assert graph.spin_until(lambda: controller.counters['stale_measurements'] == 1,
+                                timeout=30.0)
+        step(5)
+        assert graph.spin_until(lambda: len(plant.commands) == 6, timeout=30.0)
+    assert controller.counters['restarts'] == 0
+    assert controller.controller.k == 6

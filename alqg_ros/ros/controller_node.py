@@ -25,9 +25,10 @@ logged (throttled) and never reaches the core. Only the next step's measurement 
 repeated, older or far-ahead stamp (forged, or a stamp 0 in the middle of a run) is rejected
 and counted (``stale_measurements``, ``out_of_sequence_measurements``). A restarted plant
 (``t = 0``) starts a new run once the old one has gone quiet: no in-sequence measurement for
-``restart_holdoff`` s while no step waits for its set-point. A controller started in the
-middle of a run initialises itself from the first measurement it receives, so a restarted
-controller takes over.
+``restart_holdoff`` s while no step waits for its set-point; a repeat of the last accepted
+measurement (the plant re-publishing a step whose command is late) never starts one. A
+controller started in the middle of a run initialises itself from the first measurement it
+receives, so a restarted controller takes over.
 
 Runtime changes of ``adapter.gamma``, ``adapter.lower`` and ``adapter.upper`` rebuild the
 adapter (the estimates are kept); inconsistent values are refused with the core's reason.
@@ -55,7 +56,7 @@ from alqg_ros.ros.parameters import (adapter_config, controller_config,
                                      CONTROLLER_PARAMETERS, declare_node_parameters,
                                      wheel_joints)
 from alqg_ros.ros.qos import data_qos, qos, topic
-from alqg_ros.ros.stamp_sequence import IN_SEQUENCE, STALE, stamp_verdict
+from alqg_ros.ros.stamp_sequence import IN_SEQUENCE, may_start_new_run, STALE, stamp_verdict
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -208,7 +209,9 @@ class ControllerNode(Node):
             self._last_reject_k = self._controller.k
             self._log.warn(key, f'measurement at {stamp} ns out of sequence ({verdict}; last '
                                 f'{self._last_accepted} ns): rejected')
-            self._candidate = (stamp, y)
+            # the newest rejected measurement is the candidate; a repeat of the last one shows
+            # that the plant is still in this run, only late
+            self._candidate = (stamp, y) if may_start_new_run(stamp, self._last_accepted) else None
             self._check_restart()
             return
         self._accept(stamp, y)

@@ -8,7 +8,10 @@ stamp up to ``max_jump`` steps ahead is accepted. Anything else (a repeated or o
 stamp ahead by more, a stamp 0 in the middle of a run) is out of sequence: the controller
 rejects and counts it, and only when the plant has gone quiet (no in-sequence measurement for
 ``restart_holdoff`` seconds while nothing waits for an answer) does the newest out-of-sequence
-measurement start a new run (a restarted plant begins at ``t = 0``).
+measurement start a new run (a restarted plant begins at ``t = 0``). A repeat of the last
+accepted stamp never does (:func:`may_start_new_run`): it is the plant publishing again a step
+the controller has already answered (:mod:`alqg_ros.ros.measurement_resend`) while the answer
+is still on its way, and a new run from it would wait for a set-point that was already used.
 """
 
 from typing import Optional
@@ -60,3 +63,29 @@ def stamp_verdict(stamp_ns: int, last_ns: Optional[int], dt_ns: int, max_jump: i
     if stamp_ns - last_ns > max_jump * dt_ns:
         return AHEAD
     return IN_SEQUENCE
+
+
+def may_start_new_run(stamp_ns: int, last_ns: Optional[int]) -> bool:
+    """
+    Return whether a rejected measurement may start a new run once the old run went quiet.
+
+    A repeat of the last accepted stamp is a copy of a step already answered: in lockstep the
+    plant re-publishes its pending measurement when the answer is slow to arrive (a flood on
+    the command topic can hold it back longer than ``restart_holdoff``), so the run is not
+    over, only late. Any other rejected stamp (older: a restarted plant; further ahead: a plant
+    that went on without this controller) may start one.
+
+    Parameters
+    ----------
+    stamp_ns : int
+        Stamp of the rejected measurement, ns.
+    last_ns : int or None
+        Stamp of the last accepted measurement (None: nothing accepted yet).
+
+    Returns
+    -------
+    bool
+        False for a repeat of ``last_ns``, True otherwise.
+
+    """
+    return last_ns is None or stamp_ns != last_ns
