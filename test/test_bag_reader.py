@@ -42,15 +42,20 @@ def graph_messages(record, skip=(), drop_steps=()):
                 yield topic, msg
 
 
-def write_graph_bag(tmp_path, record, name='run', custom_data=None, **kwargs):
-    """Write a bag of ``record`` as the graph would publish it; return its directory."""
+def write_bag(tmp_path, name, messages, custom_data=None):
+    """Write ``(topic, msg)`` pairs to a bag in that order; return its directory."""
     writer = BagWriter(str(tmp_path), name, custom_data=custom_data)
-    for i, (topic, msg) in enumerate(graph_messages(record, **kwargs)):
+    for i, (topic, msg) in enumerate(messages):
         cls = type(msg)
         writer.add_topic(topic, f'{cls.__module__.split(".")[0]}/msg/{cls.__name__}')
         writer.write(topic, serialize_message(msg), 10_000 + i)
     writer.close()
     return writer.bag_dir
+
+
+def write_graph_bag(tmp_path, record, name='run', custom_data=None, **kwargs):
+    """Write a bag of ``record`` as the graph would publish it; return its directory."""
+    return write_bag(tmp_path, name, graph_messages(record, **kwargs), custom_data)
 
 
 @pytest.fixture(scope='module')
@@ -111,3 +116,54 @@ def test_a_lost_step_is_reported_not_papered_over(tmp_path, record):
     writer.close()
     with pytest.raises(BagFormatError, match=r'ground_truth/joint_states \(x_true\) lacks 1'):
         read_run_record(str(only_truth))
+
+
+def _robot_layout(messages, right='wheel_R', left='wheel_L'):
+    """Publish JointStates as a robot's broadcaster would: own names and order, one more joint."""
+    for topic, msg in messages:
+        if isinstance(msg, conversions.JointState):
+            copy = conversions.JointState(header=msg.header)
+            copy.name = ['caster', left, right]
+            copy.velocity = [0.5, msg.velocity[1], msg.velocity[0]]
+            if len(msg.effort):
+                copy.effort = [0.0, msg.effort[1], msg.effort[0]]
+            msg = copy
+        yield topic, msg
+
+
+def test_wheel_joints_are_read_by_the_given_names_in_any_order(tmp_path, record):
+    bag = write_bag(tmp_path, 'robot', _robot_layout(graph_messages(record)))
+    back = read_run_record(bag, wheel_names=['wheel_R', 'wheel_L'])
+    for series in ('x_true', 'y', 'x_hat', 'r', 'u'):
+        assert np.array_equal(getattr(back, series), getattr(record, series)), series
+    assert back.meta['wheel_joints'] == ['wheel_R', 'wheel_L']
+    # the names swapped read the other wheel: the names are what decides
+    swapped = read_run_record(bag, wheel_names=['wheel_L', 'wheel_R'])
+    assert np.array_equal(swapped.y[:, [1, 0, 3, 2]], record.y)
+
+
+def test_wheel_joints_come_from_the_bags_custom_data(tmp_path, record):
+    bag = write_bag(tmp_path, 'robot', _robot_layout(graph_messages(record)),
+                 custom_data={'alqg.wheel_names': 'wheel_R,wheel_L'})
+    assert np.array_equal(read_run_record(bag).y, record.y)
+
+
+def test_two_unknown_names_are_read_as_right_then_left(tmp_path, record):
+    def renamed(messages):
+        for topic, msg in messages:
+            if isinstance(msg, conversions.JointState):
+                msg.name = ['r_drive', 'l_drive']
+            yield topic, msg
+
+    bag = write_bag(tmp_path, 'renamed', renamed(graph_messages(record)))
+    assert np.array_equal(read_run_record(bag).y, record.y)
+
+
+def test_a_bag_whose_wheels_cannot_be_found_names_the_joints_it_holds(tmp_path, record):
+    bag = write_bag(tmp_path, 'robot', _robot_layout(graph_messages(record)))
+    with pytest.raises(BagFormatError, match=r"'caster', 'wheel_L', 'wheel_R'.*--wheel-names"):
+        read_run_record(bag)
+    with pytest.raises(BagFormatError, match='wheel_names: expected two joint names'):
+        read_run_record(bag, wheel_names=['wheel_R'])
+    with pytest.raises(BagFormatError, match='same joint'):
+        read_run_record(bag, wheel_names=['wheel_R', 'wheel_R'])

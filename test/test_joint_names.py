@@ -2,6 +2,8 @@
 
 import math
 
+from alqg_ros.bag.reader import read_metadata, read_run_record
+from alqg_ros.cli.report import write_report
 from alqg_ros.core.controller import AdaptiveLqgController, ControllerConfig
 from alqg_ros.core.errors import ParameterError, ShapeError
 from alqg_ros.core.plant import Plant, PlantConfig
@@ -161,7 +163,15 @@ def test_alqg_run_with_robot_joint_names_equals_offline(tmp_path):
     names = tmp_path / 'names.yaml'
     names.write_text(yaml.safe_dump({'/**': {'ros__parameters': NAMES}}))
     result = _alqg('--scenario', 'known', '--duration', '0.05', '--in-process',
-                   '--params-file', str(names), '--out', str(tmp_path / 'out'), '--no-plots')
+                   '--params-file', str(names), '--out', str(tmp_path / 'out'), '--no-plots',
+                   '--record', str(tmp_path / 'bags'))
     assert result.returncode == 0, result.stderr[-3000:]
-    _assert_equal(read_series_npz(tmp_path / 'out' / 'known' / 'series.npz'),
-                  _offline('known', 0.05))
+    offline = _offline('known', 0.05)
+    _assert_equal(read_series_npz(tmp_path / 'out' / 'known' / 'series.npz'), offline)
+    # the bag holds the robot's names, and says which is which, so alqg report reads it
+    bag = tmp_path / 'bags' / 'known'
+    assert read_metadata(str(bag))['custom_data']['alqg.wheel_names'] == 'wheel_r,wheel_l'
+    record = read_run_record(str(bag))
+    _assert_equal(record, offline)
+    report = write_report([str(bag)], str(tmp_path / 'report'), plots=False)
+    assert report['metrics']['known']['rms_tracking_error'] > 0

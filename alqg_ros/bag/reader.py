@@ -16,6 +16,15 @@ The run has ``N`` = the number of consecutive controller steps ``0, 1, ...`` in 
 other series must cover them, otherwise :class:`BagFormatError` names the series and the gap.
 ``dt`` comes from ``custom_data['alqg.dt']`` when the recorder was given it, else from the
 smallest stamp increment of the state estimates.
+
+Wheel joint names (``sensor_msgs/JointState`` entries are read by name, in any order, other
+joints ignored, as the nodes read them): from the ``wheel_names`` argument (``alqg report
+--wheel-names RIGHT LEFT``), else ``custom_data['alqg.wheel_names']`` (``right,left``, which
+``alqg run --record`` writes), else ``right_wheel_joint``/``left_wheel_joint`` when a message
+holds them, else the two names of a message holding exactly two, as ``[right, left]``: the
+order in which the nodes publish their configured names (:mod:`alqg_ros.ros.joint_names`).
+A message that holds neither is left out and counted, and the error that follows names the
+joints the bag holds.
 """
 
 from array import array
@@ -24,16 +33,21 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 from alqg_ros.bag.errors import BagFormatError, MissingTopicsError
 from alqg_ros.bag.recovery import find_storage_file
+from alqg_ros.core.errors import ShapeError
 from alqg_ros.core.run_record import RunRecord
 from alqg_ros.core.timebase import NANOSECONDS_PER_SECOND, step_from_stamp_ns, step_time
+from alqg_ros.ros.joint_names import DEFAULT_JOINTS, WheelJoints
 from mcap.reader import make_reader, NonSeekingReader
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 import yaml
 
 
-#: Joint order of the state vectors.
-JOINT_NAMES = ('right_wheel_joint', 'left_wheel_joint')
+#: Joint order of the state vectors (the default joint names).
+JOINT_NAMES = DEFAULT_JOINTS.names
+
+#: custom_data key of the recorded run's wheel joint names (``right,left``).
+WHEEL_NAMES_KEY = 'alqg.wheel_names'
 
 #: The plant's applied commands (stamped), read for ``u`` when the bag has them.
 APPLIED_COMMAND_TOPIC = 'applied_command'
@@ -125,14 +139,91 @@ def _ns(stamp) -> int:
     return int(stamp.sec) * NANOSECONDS_PER_SECOND + int(stamp.nanosec)
 
 
-def _state(msg, topic: str) -> np.ndarray:
-    names = tuple(msg.name)
-    if names and names != JOINT_NAMES:
-        raise BagFormatError(f'{topic}: joint names must be {list(JOINT_NAMES)}, got {names}')
-    if len(msg.velocity) != 2 or len(msg.effort) != 2:
-        raise BagFormatError(f'{topic}: expected 2 velocities and 2 efforts, got '
-                             f'{len(msg.velocity)} and {len(msg.effort)}')
-    return np.array(list(msg.velocity) + list(msg.effort), dtype=np.float64)
+class _WheelReader:
+    """Pick the ``[right, left]`` wheel entries of JointStates by name (see the module doc)."""
+
+    def __init__(self, joints: Optional[WheelJoints]) -> None:
+        self.joints = joints
+        # name lists seen -> the joints they are read with (a few: a bag holds one robot's)
+        self._by_names: Dict[Tuple[str, ...], WheelJoints] = {}
+        self.names_seen: List[Tuple[str, ...]] = []
+
+    def _joints_for(self, names: Tuple[str, ...]) -> WheelJoints:
+        joints = self._by_names.get(names)
+        if joints is None:
+            joints = self.joints or DEFAULT_JOINTS
+            if (self.joints is None and len(names) == 2
+                    and not set(JOINT_NAMES) <= set(names) and names[0] != names[1]):
+                joints = WheelJoints([names[0]], [names[1]])
+            if len(self._by_names) < 16:
+                self._by_names[names] = joints
+                self.names_seen.append(names)
+        return joints
+
+    def indices(self, msg, topic: str) -> Tuple[int, int]:
+        names = tuple(msg.name)
+        if not names:
+            return (0, 1)
+        try:
+            return self._joints_for(names).indices(names, topic)
+        except ShapeError as error:
+            raise BagFormatError(str(error)) from None
+
+    def state(self, msg, topic: str) -> np.ndarray:
+        i, j = self.indices(msg, topic)
+        count = max(len(msg.name), 2)
+        if len(msg.velocity) != count or len(msg.effort) != count:
+            raise BagFormatError(f'{topic}: expected {count} velocities and efforts, got '
+                                 f'{len(msg.velocity)} and {len(msg.effort)}')
+        return np.array([msg.velocity[i], msg.velocity[j], msg.effort[i], msg.effort[j]],
+                        dtype=np.float64)
+
+    def setpoint(self, msg, topic: str) -> np.ndarray:
+        i, j = self.indices(msg, topic)
+        count = max(len(msg.name), 2)
+        if len(msg.velocity) != count:
+            raise BagFormatError(f'{topic}: expected {count} velocities, got '
+                                 f'{len(msg.velocity)}')
+        return np.array([msg.velocity[i], msg.velocity[j]], dtype=np.float64)
+
+
+def wheel_joints_from(wheel_names: Optional[Sequence[str]],
+                      custom: Dict[str, object]) -> Optional[WheelJoints]:
+    """
+    Return the wheel joints a bag is read with (None: infer them from each message).
+
+    Parameters
+    ----------
+    wheel_names : sequence of str, optional
+        ``[right, left]`` given by the caller; wins over the bag's ``custom_data``.
+    custom : dict
+        The bag's ``custom_data`` (``alqg.wheel_names``: ``right,left``).
+
+    Returns
+    -------
+    WheelJoints or None
+        The joints, or None when neither names them.
+
+    Raises
+    ------
+    BagFormatError
+        If the names are not two different non-empty names.
+
+    """
+    if wheel_names is None and WHEEL_NAMES_KEY in custom:
+        wheel_names = str(custom[WHEEL_NAMES_KEY]).split(',')
+        source = f'custom_data[{WHEEL_NAMES_KEY!r}]'
+    else:
+        source = 'wheel_names'
+    if wheel_names is None:
+        return None
+    names = [str(name).strip() for name in wheel_names]
+    if len(names) != 2:
+        raise BagFormatError(f'{source}: expected two joint names [right, left], got {names}')
+    try:
+        return WheelJoints([names[0]], [names[1]])
+    except ValueError as error:
+        raise BagFormatError(f'{source}: {error}') from None
 
 
 def _setpoint(msg, topic: str) -> np.ndarray:
@@ -198,7 +289,8 @@ def _decoders():
 
 
 def read_run_record(bag: str, namespace: str = '/alqg', dt: Optional[float] = None,
-                    name: Optional[str] = None) -> RunRecord:
+                    name: Optional[str] = None,
+                    wheel_names: Optional[Sequence[str]] = None) -> RunRecord:
     """
     Rebuild the run recorded in ``bag``.
 
@@ -222,6 +314,9 @@ def read_run_record(bag: str, namespace: str = '/alqg', dt: Optional[float] = No
     name : str, optional
         Scenario name for ``meta['scenario']`` (default: ``custom_data['alqg.scenario']``,
         else the bag directory name).
+    wheel_names : sequence of str, optional
+        ``[right, left]`` wheel joint names (default: ``custom_data['alqg.wheel_names']``,
+        else inferred; see the module doc).
 
     Returns
     -------
@@ -234,7 +329,8 @@ def read_run_record(bag: str, namespace: str = '/alqg', dt: Optional[float] = No
     MissingTopicsError
         If topics needed for the record are absent (all of them are named).
     BagFormatError
-        If a series has gaps.
+        If a series has gaps (the joint names the bag holds are named when no message had
+        the wheels), or ``wheel_names`` is not two different names.
 
     """
     topics = required_topics(namespace)
@@ -257,7 +353,9 @@ def read_run_record(bag: str, namespace: str = '/alqg', dt: Optional[float] = No
     stamps: Dict[str, array] = {key: array('q') for key in widths}
     by_topic = {t: key for key, t in topics.items()}
     ordered_u = topics['u'] != applied
-    converters = {'x_true': _state, 'y': _state, 'x_hat': _state, 'r': _setpoint,
+    wheels = _WheelReader(wheel_joints_from(wheel_names, custom))
+    converters = {'x_true': wheels.state, 'y': wheels.state, 'x_hat': wheels.state,
+                  'r': wheels.setpoint,
                   'u': (lambda m, t: _array(m, 2, t)) if ordered_u else _applied,
                   'theta_hat': lambda m, t: _array(m, 3, t),
                   'theta_true': lambda m, t: _array(m, 3, t)}
@@ -287,8 +385,16 @@ def read_run_record(bag: str, namespace: str = '/alqg', dt: Optional[float] = No
             else:
                 stamps[key].append(stamp)
                 series[key].add(-1, values)
+    hint = ''
+    if rejected and wheels.names_seen:
+        hint = (f' ({sum(rejected.values())} messages left out; their joint names: '
+                f'{[list(n) for n in wheels.names_seen]}; read with wheel_names / alqg report '
+                f'--wheel-names RIGHT LEFT)')
     if dt is None:
-        dt = _infer_dt_ns(list(stamps['x_hat']), topics['x_hat']) / NANOSECONDS_PER_SECOND
+        try:
+            dt = _infer_dt_ns(list(stamps['x_hat']), topics['x_hat']) / NANOSECONDS_PER_SECOND
+        except BagFormatError as error:
+            raise BagFormatError(f'bag {bag!r}: {error}{hint}') from None
         dt_source = 'stamps'
     for key in widths:
         if key not in unstamped:
@@ -324,7 +430,7 @@ def read_run_record(bag: str, namespace: str = '/alqg', dt: Optional[float] = No
         out[steps[inside]] = values[inside]
         arrays[key] = out
     if gaps:
-        raise BagFormatError(f'bag {bag!r} is incomplete: ' + '; '.join(gaps))
+        raise BagFormatError(f'bag {bag!r} is incomplete: ' + '; '.join(gaps) + hint)
     t = np.array([step_time(k, dt) for k in range(n_steps)])
     bag_dir = bag if os.path.isdir(bag) else os.path.dirname(bag)
     meta = {
@@ -339,13 +445,15 @@ def read_run_record(bag: str, namespace: str = '/alqg', dt: Optional[float] = No
         'rejected_messages': rejected,
         'repeated_samples': repeated,
         'command_source': 'applied' if not ordered_u else 'command, paired by order',
+        'wheel_joints': list(wheels.joints.names) if wheels.joints else 'inferred',
         'custom_data': dict(custom),
     }
     return RunRecord(dt=dt, t=t, meta=meta, **arrays)
 
 
-def read_run_records(bags: Sequence[str], namespace: str = '/alqg') -> Tuple[Dict[str, RunRecord],
-                                                                             List[str]]:
+def read_run_records(bags: Sequence[str], namespace: str = '/alqg',
+                     wheel_names: Optional[Sequence[str]] = None
+                     ) -> Tuple[Dict[str, RunRecord], List[str]]:
     """
     Read several bags; names come from each record's ``meta['scenario']``, made unique.
 
@@ -355,6 +463,8 @@ def read_run_records(bags: Sequence[str], namespace: str = '/alqg') -> Tuple[Dic
         Bag directories.
     namespace : str
         Namespace of the topics.
+    wheel_names : sequence of str, optional
+        ``[right, left]`` wheel joint names for every bag (see :func:`read_run_record`).
 
     Returns
     -------
@@ -366,7 +476,7 @@ def read_run_records(bags: Sequence[str], namespace: str = '/alqg') -> Tuple[Dic
     """
     records: Dict[str, RunRecord] = {}
     for bag in bags:
-        record = read_run_record(bag, namespace=namespace)
+        record = read_run_record(bag, namespace=namespace, wheel_names=wheel_names)
         base = str(record.meta['scenario'])
         name, i = base, 2
         while name in records:

@@ -18,13 +18,14 @@ shape (injected by another publisher) are left out, counted in ``report.json``
 import argparse
 import os
 import sys
-from typing import Dict, List, Sequence
+from typing import Dict, List, Optional, Sequence
 
 from alqg_ros.core.errors import AlqgError
 
 
 def write_report(bag_dirs: Sequence[str], out_dir: str, namespace: str = '/alqg',
-                 plots: bool = True, recover_truncated: bool = False) -> Dict[str, object]:
+                 plots: bool = True, recover_truncated: bool = False,
+                 wheel_names: Optional[Sequence[str]] = None) -> Dict[str, object]:
     """
     Turn bags into the offline runner's outputs.
 
@@ -40,6 +41,9 @@ def write_report(bag_dirs: Sequence[str], out_dir: str, namespace: str = '/alqg'
         Write the figures.
     recover_truncated : bool
         Run :func:`alqg_ros.bag.recover` first on bags that have no ``metadata.yaml``.
+    wheel_names : sequence of str, optional
+        ``[right, left]`` wheel joint names (default: each bag's ``custom_data``, else
+        inferred; :mod:`alqg_ros.bag.reader`).
 
     Returns
     -------
@@ -69,7 +73,7 @@ def write_report(bag_dirs: Sequence[str], out_dir: str, namespace: str = '/alqg'
         if recover_truncated and not os.path.exists(os.path.join(directory, 'metadata.yaml')):
             recover(bag)
         bags.append(bag)
-    records, names = read_run_records(bags, namespace=namespace)
+    records, names = read_run_records(bags, namespace=namespace, wheel_names=wheel_names)
     paths = _path_figures(bags, names, namespace) if plots else {}
     title = 'Metrics from bags (alqg report)' if len(bags) > 1 else (
         f'Metrics from bag {os.path.basename(os.path.normpath(bags[0]))} (alqg report)')
@@ -118,6 +122,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--namespace', default='/alqg',
                         help='namespace of the graph topics in the bags (default /alqg)')
     parser.add_argument('--no-plots', action='store_true', help='skip the PNG figures')
+    parser.add_argument('--wheel-names', nargs=2, metavar=('RIGHT', 'LEFT'),
+                        help="the wheel joints' names in the JointStates (default: the bag's "
+                             'custom_data alqg.wheel_names, else right_wheel_joint and '
+                             'left_wheel_joint, else the two names a message holds)')
     parser.add_argument('--recover', action='store_true',
                         help='first recover bags left without metadata.yaml by a killed '
                              'recorder (alqg_ros.bag.recover)')
@@ -140,7 +148,8 @@ def run(args: argparse.Namespace) -> int:
     """
     try:
         result = write_report(args.bags, args.out, namespace=args.namespace,
-                              plots=not args.no_plots, recover_truncated=args.recover)
+                              plots=not args.no_plots, recover_truncated=args.recover,
+                              wheel_names=args.wheel_names)
     except (AlqgError, OSError) as error:
         print(f'alqg report: {error}', file=sys.stderr)
         return 2

@@ -453,6 +453,7 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
     params_path = write_params_file(generated, str(out_dir / 'ros_params.yaml'))
     params_files = [params_path] + ([args.params_file] if args.params_file else [])
     bag_name = scenario.name
+    custom_data = recorder_custom_data(scenario.name, effective['plant'])
     timeout = args.timeout if args.timeout else 60.0 + 0.02 * n_steps
     if args.mode == 'realtime':
         timeout += n_steps * dt
@@ -479,20 +480,21 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
         plant = None
         if args.in_process:
             plant = _start_in_process(context, executor, nodes, params_files, recording,
-                                      record_dir, bag_name)
+                                      record_dir, bag_name, custom_data)
         else:
             env = child_environment(domain_id)
             # the recorder beside the monitor (one DDS participant receives for both), unless
             # asked for in a process of its own
             if recording and not args.recorder_process:
-                _add_recorder(context, executor, nodes, record_dir, bag_name)
+                _add_recorder(context, executor, nodes, record_dir, bag_name, custom_data)
             for name in ('reference', 'controller') + (
                     ('recorder',) if recording and args.recorder_process else ()):
                 extra: List[str] = []
                 files = params_files
                 if name == 'recorder':
                     record_dir.mkdir(parents=True, exist_ok=True)
-                    extra = ['-p', f'output_dir:={record_dir}', '-p', f'bag_name:={bag_name}']
+                    extra = ['-p', f'output_dir:={record_dir}', '-p', f'bag_name:={bag_name}',
+                             '-p', f'custom_data:={custom_data!r}']
                     files = []
                 children.append(Child(name, node_command(name, files, extra), env, stream))
             needed = 1 + int(recording)
@@ -635,23 +637,52 @@ def _plant_status(monitor: Any) -> Dict[str, str]:
     return {}
 
 
+def recorder_custom_data(scenario_name: str, plant_values: Dict[str, Any]) -> List[str]:
+    """
+    Return the recorder's ``custom_data`` entries that ``alqg report`` reads back.
+
+    Parameters
+    ----------
+    scenario_name : str
+        The run's scenario (``alqg.scenario``).
+    plant_values : dict
+        The plant node's effective parameters (``dt``, wheel joint names).
+
+    Returns
+    -------
+    list of str
+        ``key=value`` entries: ``alqg.dt``, ``alqg.scenario`` and ``alqg.wheel_names``
+        (``right,left``).
+
+    """
+    from alqg_ros.ros.parameters import wheel_joints
+    right, left = wheel_joints(plant_values).names
+    return [f'alqg.dt={float(plant_values["dt"])!r}', f'alqg.scenario={scenario_name}',
+            f'alqg.wheel_names={right},{left}']
+
+
 def _add_recorder(context: Any, executor: Any, nodes: List[Any], record_dir: Path,
-                  bag_name: str) -> None:
+                  bag_name: str, custom_data: Sequence[str]) -> None:
     """Build the recorder node in this process, on ``executor``."""
     try:
+        from rclpy.parameter import Parameter
+
         from alqg_ros.ros.recorder_node import RecorderNode
     except ImportError as error:
         raise RunFailed(f'--record needs alqg_ros.ros.recorder_node: {error}', 2)
     record_dir.mkdir(parents=True, exist_ok=True)
     recorder = RecorderNode(output_dir=str(record_dir), bag_name=bag_name,
-                            message_info=False, context=context)
+                            message_info=False, context=context,
+                            parameter_overrides=[Parameter('custom_data',
+                                                           value=list(custom_data))])
     nodes.append(recorder)
     executor.add_node(recorder)
 
 
 def _start_in_process(context: Any, executor: Any, nodes: List[Any],
                       params_files: Sequence[str], recording: bool,
-                      record_dir: Optional[Path], bag_name: str) -> Any:
+                      record_dir: Optional[Path], bag_name: str,
+                      custom_data: Sequence[str]) -> Any:
     """Build reference, controller, recorder and plant in this process; return the plant."""
     from rclpy.parameter import Parameter
 
@@ -673,7 +704,7 @@ def _start_in_process(context: Any, executor: Any, nodes: List[Any],
         nodes.append(node)
         executor.add_node(node)
     if recording:
-        _add_recorder(context, executor, nodes, record_dir, bag_name)
+        _add_recorder(context, executor, nodes, record_dir, bag_name, custom_data)
     plant = PlantNode(context=context, parameter_overrides=overrides('plant'))
     nodes.append(plant)
     executor.add_node(plant)
