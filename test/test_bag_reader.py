@@ -144,7 +144,7 @@ def test_wheel_joints_are_read_by_the_given_names_in_any_order(tmp_path, record)
 
 def test_wheel_joints_come_from_the_bags_custom_data(tmp_path, record):
     bag = write_bag(tmp_path, 'robot', _robot_layout(graph_messages(record)),
-                 custom_data={'alqg.wheel_names': 'wheel_R,wheel_L'})
+                    custom_data={'alqg.wheel_names': 'wheel_R,wheel_L'})
     assert np.array_equal(read_run_record(bag).y, record.y)
 
 
