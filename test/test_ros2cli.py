@@ -7,7 +7,7 @@ import subprocess
 import sys
 
 import rclpy.node
-from ros2cli_helpers import NO_DAEMON_VERBS, ros2_arguments, ros2_cli
+from ros2cli_helpers import NO_DAEMON_VERBS, NODE_WAIT_S, ros2_arguments, ros2_cli
 from ros_helpers import ros_graph
 
 
@@ -26,6 +26,15 @@ def test_ros2_arguments_add_no_daemon_only_where_the_verb_offers_it():
     assert ros2_arguments(['topic', 'pub', '/x', 'std_msgs/msg/Empty']) == [
         'topic', 'pub', '/x', 'std_msgs/msg/Empty']
     assert ros2_arguments(['param', 'get', '/n', 'p', '--no-daemon']).count('--no-daemon') == 1
+    # the param verbs wait for the node (up to NODE_WAIT_S), with or without the daemon
+    assert ros2_arguments(['param', 'get', '/n', 'p'], spin_time=2.0) == [
+        'param', 'get', '--no-daemon', '--spin-time', '2.0', '--timeout', str(NODE_WAIT_S),
+        '/n', 'p']
+    assert ros2_arguments(['param', 'dump', '/n'], no_daemon=False) == [
+        'param', 'dump', '--timeout', str(NODE_WAIT_S), '/n']
+    assert ros2_arguments(['param', 'set', '/n', 'p', '1', '--timeout', '5']).count(
+        '--timeout') == 1
+    assert '--timeout' not in ros2_arguments(['lifecycle', 'get', '/n'])
     assert ros2_arguments(['node', 'list'], no_daemon=False) == ['node', 'list']
     assert ('param', 'dump') in NO_DAEMON_VERBS
 
@@ -49,6 +58,17 @@ def test_ros2_run_starts_a_renamed_node_whose_parameters_ros2_param_reads():
         assert value.stdout.strip() == 'String value is: cmd_vel'
         code = started.stop()
         assert code is not None, started.output()
+
+
+def test_wait_for_node_leaves_a_daemon_that_lists_the_node_until_the_block_ends():
+    with ros_graph() as graph, ros2_cli(graph.domain_id) as cli:
+        graph.add(rclpy.node.Node('daemon_probe', context=graph.context))
+        assert not cli.daemon_running()
+        cli.wait_for_node('/daemon_probe')
+        assert cli.daemon_running()
+        listed = cli.run(['node', 'list'], no_daemon=False).stdout.split()
+        assert '/daemon_probe' in listed
+    assert not cli.daemon_running()
 
 
 def test_the_cli_helper_stops_a_daemon_a_command_started():
