@@ -21,10 +21,15 @@ def test_killed_controller_is_replaced_without_a_missed_step():
         assert graph.spin_until(lambda: plant.plant.k >= 300, timeout=90.0), first.output()
         os.killpg(first.pid, signal.SIGKILL)
         assert first.wait(timeout=10.0) is not None
-        graph.spin_for_steps(20)   # a command already in flight is applied
-        stalled_at = plant.plant.k
+        resent = plant.counters['measurements_resent']
         replacement = cli.start(['run', 'alqg_ros', 'controller'])
         started = time.monotonic()
+        # The step the plant waits for when it re-publishes its measurement to the replacement
+        # (read then, not right after the kill: a command of the killed controller that was
+        # still in flight may be applied late on a loaded machine and advance the plant by one)
+        assert graph.spin_until(lambda: plant.counters['measurements_resent'] > resent,
+                                timeout=90.0), replacement.output()
+        stalled_at = plant.plant.k
         assert graph.spin_until(lambda: plant.plant.k >= stalled_at + 200, timeout=90.0), \
             replacement.output()
         took = time.monotonic() - started
