@@ -16,6 +16,9 @@ a load change on a shared machine hits all of them alike), and prints the median
    (missed), and the p99 of the command latency (publish of step k -> its command at the plant)
    (targets: >= 99 % on time, no period at 0 V, p99 < 1 ms across processes; >= 99.9 % on time
    in one process);
+   With two CPUs or more, every multi-process run is also made with the processes pinned
+   (``multi-process pinned``: ``cpu_affinity`` of :data:`PINNED`, the controller alone on
+   CPU 1), interleaved with the unpinned runs, and the summary has its targets too;
 4. offline tracking with the design acting ``d`` steps late (``design_delay``, the model of the
    realtime design) against the per-step design: RMS tracking error ratio (target <= 1.05 at
    the delay realtime has, one step).
@@ -42,7 +45,7 @@ import sys
 import tempfile
 import threading
 import time
-from typing import Dict, List, Optional
+from typing import Dict, Iterable, List, Optional
 
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -255,8 +258,13 @@ _COUNTS = re.compile(r'run complete: (\d+) steps; (\{.*\}); command latency p50 
                      r'p99 ([\d.na]+) ms')
 
 
+#: ``cpu_affinity`` of each node process in the pinned runs: the controller (the most CPU a
+#: step) alone on CPU 1, plant and reference on CPU 0.
+PINNED = {'controller': '1', 'plant': '0', 'reference': '0'}
+
+
 def graph_processes(name: str, duration: float, mode: str,
-                    monitor: bool = False) -> Dict[str, object]:
+                    monitor: bool = False, pinned: bool = False) -> Dict[str, object]:
     """Run plant, controller and reference as three processes; parse the plant's log."""
     from alqg_ros.cli.run import child_environment, node_command
 
@@ -264,6 +272,9 @@ def graph_processes(name: str, duration: float, mode: str,
     values = scenario_parameters(scenario)
     values['plant'].update({'mode': mode, 'expected_subscribers': 1 + int(monitor)})
     values['controller']['mode'] = mode
+    if pinned:
+        for node, cpus in PINNED.items():
+            values[node]['cpu_affinity'] = cpus
     domain = reserve_domain_id()
     env = child_environment(domain)
     with tempfile.TemporaryDirectory() as tmp:
@@ -301,13 +312,7 @@ def graph_processes(name: str, duration: float, mode: str,
             output = ''.join(lines)
         finally:
             killer.cancel()
-            for proc in procs.values():
-                proc.send_signal(2)
-            for proc in procs.values():
-                try:
-                    proc.communicate(timeout=20)
-                except subprocess.TimeoutExpired:
-                    proc.kill()
+            stop_processes(procs.values())
             if monitor_ctx is not None:
                 monitor_ctx()
             release_domain_id(domain)
@@ -327,6 +332,20 @@ def graph_processes(name: str, duration: float, mode: str,
         result['cpu_us_per_step'] = {node: (cpu['end'][node] - cpu['start'][node]) / steps * 1e6
                                      for node in pids}
     return result
+
+
+def stop_processes(procs: Iterable[subprocess.Popen]) -> None:
+    """Stop node processes as Ctrl-C does (SIGINT), killing those still there after 20 s."""
+    procs = list(procs)
+    for proc in procs:
+        if proc.poll() is None:
+            proc.send_signal(2)
+    for proc in procs:
+        try:
+            proc.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.communicate()
 
 
 def _cpu_seconds(pids: Dict[str, int]) -> Dict[str, float]:
@@ -462,13 +481,16 @@ def main(argv: Optional[List[str]] = None) -> int:
           f'{args.duration:g} s ({step_count(args.duration, 0.001)} steps), realtime runs of '
           f'{args.realtime_duration:g} s')
     samples: Dict[str, List[float]] = {}
-    realtime: Dict[str, List[Dict[str, object]]] = {'multi-process': [], 'in-process': []}
 
     def add(key: str, value: float) -> None:
         samples.setdefault(key, []).append(value)
 
+    pin = (os.cpu_count() or 1) >= 2
+    places = ('in-process', 'multi-process') + (('multi-process pinned',) if pin else ())
+    realtime: Dict[str, List[Dict[str, object]]] = {where: [] for where in places[1:]}
+    realtime['in-process'] = []
     lockstep = [(name, where, monitor) for name in ('known', 'adapted')
-                for where in ('in-process', 'multi-process')
+                for where in places
                 for monitor in ((False, True) if args.monitor else (False,))]
     for round_index in range(args.repeats):
         add('pp in-process', ping_pong(args.round_trips, args.executor, False, raw=True))
@@ -479,7 +501,8 @@ def main(argv: Optional[List[str]] = None) -> int:
             if where == 'in-process':
                 result = graph_in_process(name, args.duration, args.executor, monitor)
             else:
-                result = graph_processes(name, args.duration, 'lockstep', monitor)
+                result = graph_processes(name, args.duration, 'lockstep', monitor,
+                                         pinned=where.endswith('pinned'))
             if 'error' in result:
                 print(f'lockstep {where} {name}: failed: {result["error"]}')
                 continue
@@ -487,12 +510,13 @@ def main(argv: Optional[List[str]] = None) -> int:
             add(key, result['steps_per_s'])
             for node, us in result.get('cpu_us_per_step', {}).items():
                 add(f'{key} cpu {node}', us)
-        for where in ('multi-process', 'in-process'):
+        for where in realtime:
             if where == 'in-process':
                 result = graph_in_process('adapted', args.realtime_duration, args.executor,
                                           mode='realtime')
             else:
-                result = graph_processes('adapted', args.realtime_duration, 'realtime')
+                result = graph_processes('adapted', args.realtime_duration, 'realtime',
+                                         pinned=where.endswith('pinned'))
             if 'error' in result:
                 print(f'realtime {where}: failed: {result["error"]}')
                 continue
@@ -513,13 +537,14 @@ def main(argv: Optional[List[str]] = None) -> int:
         for name in ('known', 'adapted'):
             limit[where, name] = serial_limit(_median(samples[pp]),
                                               _median(samples[f'core {name}']))
+            limit[where + ' pinned', name] = limit[where, name]
             print(f'  serial limit {where:13s} {name:8s} {limit[where, name]:7.0f} steps/s')
     print('\nlockstep (steps/s, share of the serial limit)')
     for name, where, monitor in lockstep:
         key = f'lockstep {where} {name}' + (' monitor' if monitor else '')
         values = samples.get(key, [])
         share = _median(values) / limit[where, name]
-        print(f'  {key:40s} {_spread(values)}  {share:6.1%} of {limit[where, name]:.0f}')
+        print(f'  {key:47s} {_spread(values)}  {share:6.1%} of {limit[where, name]:.0f}')
         nodes = ('process', 'plant', 'controller', 'reference')
         cpu = {node: _median(samples[f'{key} cpu {node}']) for node in nodes
                if f'{key} cpu {node}' in samples}
@@ -531,7 +556,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         for run in runs:
             steps = run['steps']
             # missed without a watchdog trip: periods before the first command arrived
-            print(f'  {where:13s}: on time {run["commands_applied"] / steps:7.2%}, late (held) '
+            print(f'  {where:20s}: on time {run["commands_applied"] / steps:7.2%}, late (held) '
                   f'{run["commands_late"] / steps:6.2%}, missed (0 V) {run["commands_missed"]} '
                   f'(watchdog trips {run["watchdog_trips"]}, rejected '
                   f'{run["commands_rejected"]}), latency p50 {run["latency_p50_ms"]:.3f} ms, '
@@ -546,30 +571,33 @@ def main(argv: Optional[List[str]] = None) -> int:
     def p99(where):
         return [r['latency_p99_ms'] for r in realtime[where]]
 
-    missed = [float(r['commands_missed']) for r in realtime['multi-process']]
-    targets = [
-        ('lockstep adapted multi-process / serial limit',
-         _median(samples.get('lockstep multi-process adapted', [])) / limit[
-             'multi-process', 'adapted'], 0.60, '>='),
+    def missed(where):
+        return [float(r['commands_missed']) for r in realtime[where]]
+
+    targets = []
+    for where in places[1:]:
+        targets += [
+            (f'lockstep adapted {where} / serial limit',
+             _median(samples.get(f'lockstep {where} adapted', [])) / limit[where, 'adapted'],
+             0.60, '>='),
+            (f'realtime adapted {where}: on time', _median(on_time(where)), 0.99, '>='),
+            (f'realtime adapted {where}: periods at 0 V', _median(missed(where)), 0.0, '=='),
+            (f'realtime adapted {where}: p99 latency (ms)', _median(p99(where)), 1.0, '<')]
+    targets += [
         ('lockstep adapted in-process / serial limit',
          _median(samples.get('lockstep in-process adapted', [])) / limit[
              'in-process', 'adapted'], 0.70, '>='),
-        ('realtime adapted multi-process: on time', _median(on_time('multi-process')), 0.99,
-         '>='),
-        ('realtime adapted multi-process: periods at 0 V', _median(missed), 0.0, '=='),
-        ('realtime adapted multi-process: p99 latency (ms)', _median(p99('multi-process')),
-         1.0, '<'),
         ('realtime adapted in-process: on time', _median(on_time('in-process')), 0.999, '>='),
         ('tracking RMS, design 1 step late / per step', rms[1] / rms[0], 1.05, '<='),
     ]
     print(f'\nsummary against the targets (load average {os.getloadavg()[0]:.2f} at the end)')
-    print(f'  {"target":52s} {"figure":>9s} {"limit":>7s} {"ratio":>7s}  met')
+    print(f'  {"target":59s} {"figure":>9s} {"limit":>7s} {"ratio":>7s}  met')
     for label, figure, bound, how in targets:
         met = {'>=': figure >= bound, '<=': figure <= bound, '<': figure < bound,
                '==': figure == bound}[how]
         ratio = figure / bound if bound else float('nan')
         ratio_text = f'{ratio:7.3f}' if bound else '      -'
-        print(f'  {label:52s} {figure:9.4g} {how}{bound:<6g} {ratio_text}  '
+        print(f'  {label:59s} {figure:9.4g} {how}{bound:<6g} {ratio_text}  '
               f'{"yes" if met else "NO"}')
     return 0
 

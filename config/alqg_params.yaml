@@ -155,6 +155,9 @@
     # [plant, controller, reference] joint name of the left wheel in JointState messages; a list
     # of non-empty strings of length 1
     left_wheel_names: [left_wheel_joint]
+    # [plant, controller, reference] comma-separated CPU ids every thread of the node process runs
+    # on (for example '1'); empty: wherever the kernel puts them; a string
+    cpu_affinity: ''
     truth:
       # [plant] true parameters [k_f, k_bw_r, k_bw_l]; a list of doubles of length 3 each in [0.0,
       # 1000000.0]

@@ -51,6 +51,7 @@ from alqg_ros.core.model import PARAM_NAMES
 from alqg_ros.core.realtime_controller import bound_gil_wait, RealtimeController
 from alqg_ros.core.timebase import period_ns, step_count, step_from_stamp_ns
 from alqg_ros.ros import conversions
+from alqg_ros.ros.cpu_affinity import apply_cpu_affinity
 from alqg_ros.ros.node_common import publish_if_subscribed, run_node, ThrottledLog
 from alqg_ros.ros.parameters import (adapter_config, controller_config,
                                      CONTROLLER_PARAMETERS, declare_node_parameters,
@@ -89,6 +90,8 @@ class ControllerNode(Node):
         super().__init__(node_name, **kwargs)
         self._values = declare_node_parameters(self, CONTROLLER_PARAMETERS,
                                                self._on_parameters)
+        #: The CPUs this process is pinned to (``cpu_affinity``; empty: not pinned).
+        self.cpu_affinity = apply_cpu_affinity(self._values['cpu_affinity'])
         self._realtime = self._values['mode'] == 'realtime'
         self._joints = wheel_joints(self._values)
         try:

@@ -325,6 +325,13 @@ def plant_kind_parameters(config: Any) -> Dict[str, Any]:
     return values
 
 
+def _cpu_affinity_spec() -> ParamSpec:
+    """Return the CPUs of the node's process (alqg_ros.ros.cpu_affinity)."""
+    return ParamSpec('cpu_affinity', 'string', '',
+                     'comma-separated CPU ids every thread of the node process runs on '
+                     "(for example '1'); empty: wherever the kernel puts them")
+
+
 def _dt_spec() -> ParamSpec:
     """Return the control period parameter."""
     return ParamSpec('dt', 'double', 0.001, 'control period in s (the paper: 0.001)',
@@ -427,7 +434,7 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               'run allocates'),
     ParamSpec('exit_when_done', 'bool', True,
               'whether the plant process exits after the last step (duration > 0)'),
-] + _robot_specs() + _joint_specs() + _plant_kind_specs())
+] + _robot_specs() + _joint_specs() + [_cpu_affinity_spec()] + _plant_kind_specs())
 
 #: Parameters of the controller node.
 CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
@@ -506,7 +513,7 @@ CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               'wall-clock s without an in-sequence measurement after which an out-of-sequence '
               'one (t = 0: a restarted plant) starts a new run', 0.0, 3600.0, low_open=True,
               dynamic=True),
-] + _robot_specs() + _joint_specs())
+] + _robot_specs() + _joint_specs() + [_cpu_affinity_spec()])
 
 #: Parameters of the reference node.
 REFERENCE_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
@@ -531,7 +538,7 @@ REFERENCE_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               0.0, 1e6, low_open=True, dynamic=True),
     ParamSpec('max_angular', 'double', 50.0, 'largest accepted cmd_vel angular.z in rad/s',
               0.0, 1e6, low_open=True, dynamic=True),
-] + _robot_specs() + _joint_specs())
+] + _robot_specs() + _joint_specs() + [_cpu_affinity_spec()])
 
 #: Node name -> its parameter table.
 NODE_PARAMETERS: Dict[str, Tuple[ParamSpec, ...]] = {

@@ -67,6 +67,7 @@ from alqg_ros.core.plant_kinds import make_plant
 from alqg_ros.core.timebase import period_ns, step_count, step_from_stamp_ns, step_stamp_ns
 from alqg_ros.ros import conversions
 from alqg_ros.ros.applied_command import AppliedCommandEncoder
+from alqg_ros.ros.cpu_affinity import apply_cpu_affinity
 from alqg_ros.ros.measurement_resend import MeasurementResend
 from alqg_ros.ros.node_common import (freeze_startup_objects, publish_if_subscribed, run_node,
                                       subscriber_nodes, ThrottledLog)
@@ -107,6 +108,8 @@ class PlantNode(Node):
         self._values = declare_node_parameters(self, PLANT_PARAMETERS,
                                                self._on_parameters)
         values = self._values
+        #: The CPUs this process is pinned to (``cpu_affinity``; empty: not pinned).
+        self.cpu_affinity = apply_cpu_affinity(values['cpu_affinity'])
         self._joints = wheel_joints(values)
         try:
             self._plant = make_plant(plant_config(values))

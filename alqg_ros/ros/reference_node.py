@@ -47,6 +47,7 @@ from alqg_ros.core.errors import AlqgError, ParameterError
 from alqg_ros.core.model import wheel_rates_from_twist
 from alqg_ros.core.timebase import step_from_stamp_ns, step_stamp_ns
 from alqg_ros.ros import conversions
+from alqg_ros.ros.cpu_affinity import apply_cpu_affinity
 from alqg_ros.ros.node_common import run_node, ThrottledLog
 from alqg_ros.ros.parameters import (declare_node_parameters, REFERENCE_PARAMETERS,
                                      robot_constants, square_wave, wheel_joints)
@@ -79,6 +80,8 @@ class ReferenceNode(Node):
         """Declare the parameters, build the square wave, create the endpoints."""
         super().__init__(node_name, **kwargs)
         self._values = declare_node_parameters(self, REFERENCE_PARAMETERS, self._on_parameters)
+        #: The CPUs this process is pinned to (``cpu_affinity``; empty: not pinned).
+        self.cpu_affinity = apply_cpu_affinity(self._values['cpu_affinity'])
         try:
             self._wave = square_wave(self._values)
             self._constants = robot_constants(self._values)
