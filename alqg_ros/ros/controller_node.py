@@ -339,11 +339,6 @@ class ControllerNode(Node):
             # model without a stabilising Riccati solution at reset) costs this step, not the node.
             self._reject('step_errors', stamp, error)
             return
-        # the command first, before any bookkeeping: the plant waits for it; the rest is done
-        # and goes out while the plant steps (in another process: in parallel)
-        self._pub_command.publish(conversions.encode_array(step.u))
-        if self._realtime:
-            controller.notify_worker()
         self._last_stamp = stamp
         self.last_step = step
         self.counters['steps'] += 1
@@ -351,6 +346,10 @@ class ControllerNode(Node):
         self.counters['riccati_failures'] += int(step.riccati_failed)
         on_bound = bool(step.at_lower.any() or step.at_upper.any())
         self.counters['bound_hits'] += int(on_bound)
+        # the command first: the plant waits for it; the rest goes out while the plant steps
+        self._pub_command.publish(conversions.encode_array(step.u))
+        if self._realtime:
+            controller.notify_worker()
         publish_if_subscribed(self._pub_estimate, lambda: self._encode_estimate(stamp, step.x_hat))
         publish_if_subscribed(self._pub_theta, lambda: conversions.encode_array(step.theta))
         level, problems = self._diagnostics(step, on_bound)
