@@ -35,10 +35,23 @@ def test_a_child_started_in_the_block_takes_sigint_that_this_process_ignores(sig
     assert _ignored_by_child()
 
 
-def test_the_block_changes_nothing_where_sigint_is_not_ignored():
-    before = signal.getsignal(signal.SIGINT)
+@pytest.fixture
+def sigint_caught():
+    """Catch SIGINT in this process, as a foreground job does; restore after."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def test_the_block_changes_nothing_where_sigint_is_not_ignored(sigint_caught):
+    # the fixture, not the way pytest was started, decides: a suite run in the background
+    # (SIGINT ignored, as in CI) must check the same thing
     with sigint_as_in_a_terminal():
-        assert signal.getsignal(signal.SIGINT) == before
+        assert signal.getsignal(signal.SIGINT) == signal.default_int_handler
+        assert not _ignored_by_child()
+    assert signal.getsignal(signal.SIGINT) == signal.default_int_handler
     assert not _ignored_by_child()
 
 
