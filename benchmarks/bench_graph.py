@@ -270,7 +270,9 @@ def graph_processes(name: str, duration: float, mode: str,
 
     scenario = dataclasses.replace(load_scenario(name), duration=duration)
     values = scenario_parameters(scenario)
-    values['plant'].update({'mode': mode, 'expected_subscribers': 1 + int(monitor)})
+    # the reference's /clock readers matched before step 0, as alqg run waits for them
+    values['plant'].update({'mode': mode, 'expected_subscribers': 1 + int(monitor),
+                            'expected_clock_subscribers': 1})
     values['controller']['mode'] = mode
     if pinned:
         for node, cpus in PINNED.items():

@@ -132,7 +132,8 @@ def profile_processes(duration: float) -> Dict[str, object]:
 
     scenario = dataclasses.replace(load_scenario('adapted'), duration=duration)
     values = scenario_parameters(scenario)
-    values['plant'].update({'mode': 'lockstep', 'expected_subscribers': 1})
+    values['plant'].update({'mode': 'lockstep', 'expected_subscribers': 1,
+                            'expected_clock_subscribers': 1})
     values['controller']['mode'] = 'lockstep'
     domain = reserve_domain_id()
     env = child_environment(domain)

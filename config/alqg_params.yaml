@@ -46,6 +46,9 @@
     # graph before step 0 (the controller and reference writers match them only a moment after
     # the plant sees them); a double in [0.0, 60.0]
     subscribers_settle_time: 0.5
+    # [plant] nodes reading /clock (the reference) to wait for before step 0: the first tick then
+    # reaches them instead of waiting for a DDS retransmission (seconds); an integer in [0, 1000]
+    expected_clock_subscribers: 0
     # [plant] ground-truth and /clock subscribers (monitor, recorder) to wait for before step 0; an
     # integer in [0, 1000]
     expected_truth_subscribers: 0

@@ -5,6 +5,8 @@ Diagnostics that recover, latency statistics in fixed memory, the realtime start
 runs without commands, the pending measurement.
 """
 
+import time
+
 from alqg_ros.core.timebase import step_stamp_ns
 from alqg_ros.ros import conversions
 from alqg_ros.ros.odometry_conversions import Odometry
@@ -171,3 +173,21 @@ def test_plant_waits_for_a_named_subscriber_on_every_topic_of_the_run(graph):
     watcher.create_subscription(TYPES[keys[-1]], topic(keys[-1]), lambda m: None,
                                 qos(keys[-1]))
     assert graph.spin_until(lambda: plant.started and len(fake.measurements) == 1)
+
+
+def test_step_0_waits_for_the_expected_clock_reader_nodes(graph):
+    # without the wait, the first tick could go out before the reference's reader matched and
+    # reach it only seconds later (a DDS retransmission): the 3.3 s start of short runs
+    fake = graph.add(FakeController(context=graph.context))
+    plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
+        {'duration': 0.0, 'expected_clock_subscribers': 1})))
+    assert graph.spin_until(lambda: fake.command.get_subscription_count() >= 1)
+    later = time.monotonic() + 1.0
+    assert graph.spin_until(lambda: time.monotonic() > later)
+    assert not plant.started and not fake.measurements
+    ticks = []
+    reader = Node('clock_reader', context=graph.context)
+    reader.create_subscription(conversions.Clock, '/clock', ticks.append, qos('clock'))
+    graph.add(reader)
+    assert graph.spin_until(lambda: plant.started and ticks and fake.measurements)
+    assert conversions.ns_from_stamp(ticks[0].clock) == 0

@@ -442,6 +442,8 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
     recording = record_dir is not None
     generated['plant']['expected_subscribers'] = 2 + int(recording)
     generated['plant']['expected_truth_subscribers'] = 1 + int(recording)
+    # the reference (and the recorder) read /clock: tick 0 must not go out before they match
+    generated['plant']['expected_clock_subscribers'] = 1 + int(recording)
     generated['plant']['exit_when_done'] = True
     # a slow monitor (and the recorder beside it) slows the graph instead of losing samples
     generated['plant']['paced_by'] = 'alqg_monitor'

@@ -389,6 +389,10 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
     ParamSpec('expected_subscribers', 'integer', 1,
               'joint_states subscribers (controller, monitor, recorder) to wait for before '
               'step 0', 0, 1000),
+    ParamSpec('expected_clock_subscribers', 'integer', 0,
+              'nodes reading /clock (the reference) to wait for before step 0: the first tick '
+              'then reaches them instead of waiting for a DDS retransmission (seconds)', 0,
+              1000),
     ParamSpec('wait_for_subscribers', 'string', '',
               'comma-separated node names (a recorder, a monitor) that must subscribe to every '
               'topic of the run before step 0, so that they see all of it'),

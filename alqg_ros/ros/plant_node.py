@@ -37,7 +37,10 @@ Modes (parameter ``mode``):
 
 Before step 0 the plant waits (up to ``startup_timeout``) until a controller publishes
 commands and ``expected_subscribers`` readers are matched on ``alqg/joint_states`` (and
-``expected_truth_subscribers`` on the ground-truth topics), so nothing of step 0 is lost.
+``expected_truth_subscribers`` on the ground-truth topics, ``expected_clock_subscribers``
+nodes on ``/clock``), so nothing of step 0 is lost. (A first tick published before the
+reference's reader matched reached it only seconds later, by a DDS retransmission or the
+plant's re-publication: half of the short benchmark runs across processes stalled 3.3 s.)
 A run in which no command was applied ends as a failure (ERROR, exit status 1).
 
 Wheel angles (JointState.position) are the plant's true wheel angles (the model plant
@@ -225,6 +228,9 @@ class PlantNode(Node):
         ready = (self._sub_command.get_publisher_count() >= 1
                  and self._pub_joints.get_subscription_count()
                  >= self._values['expected_subscribers'])
+        clock_needed = self._values['expected_clock_subscribers']
+        if clock_needed:
+            ready = ready and subscriber_nodes(self, self._pub_clock) >= clock_needed
         truth_needed = self._values['expected_truth_subscribers']
         if truth_needed:
             ready = ready and min(self._pub_truth.get_subscription_count(),
@@ -249,7 +255,9 @@ class PlantNode(Node):
                     f'startup timeout after {waited:.1f} s: command publishers '
                     f'{self._sub_command.get_publisher_count()} (need 1), joint_states '
                     f'subscribers {self._pub_joints.get_subscription_count()} (need '
-                    f'{self._values["expected_subscribers"]})'
+                    f'{self._values["expected_subscribers"]}), /clock reader nodes '
+                    f'{subscriber_nodes(self, self._pub_clock)} (need '
+                    f'{self._values["expected_clock_subscribers"]})'
                     + (f'; not yet subscribed: {", ".join(missing)}' if missing else ''))
                 self.get_logger().error(self._failure)
                 self._done = True
