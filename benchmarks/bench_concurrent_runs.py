@@ -29,6 +29,7 @@ samples and the kernel's ``VmHWM``) and the load average, and exits 1 if a check
 
 import argparse
 import dataclasses
+import importlib
 import json
 import os
 from pathlib import Path
@@ -39,29 +40,14 @@ import time
 from typing import Dict, List
 
 ROOT = Path(__file__).resolve().parents[1]
+# the /proc walk that the tests' process helpers hold (living, not zombie, descendants)
+sys.path.insert(0, str(ROOT / 'test'))
+descendants = importlib.import_module('process_helpers').descendants
 PER_STEP_TOPICS = ('/alqg/joint_states', '/alqg/applied_command', '/alqg/command',
                    '/alqg/state_estimate', '/alqg/param_estimates',
                    '/alqg/ground_truth/joint_states', '/alqg/ground_truth/params')
 STAMPED = {'/alqg/joint_states', '/alqg/applied_command', '/alqg/state_estimate',
            '/alqg/ground_truth/joint_states'}
-
-
-def descendants(pid: int) -> List[int]:
-    """Return the PIDs of the living descendants of ``pid``."""
-    parents: Dict[int, List[int]] = {}
-    for entry in os.listdir('/proc'):
-        if entry.isdigit():
-            try:
-                fields = Path(f'/proc/{entry}/stat').read_text().rsplit(')', 1)[1].split()
-            except OSError:
-                continue
-            parents.setdefault(int(fields[1]), []).append(int(entry))
-    found, todo = [], [pid]
-    while todo:
-        for child in parents.get(todo.pop(), []):
-            found.append(child)
-            todo.append(child)
-    return found
 
 
 def rss_mb(pid: int, field: str = 'VmRSS') -> float:

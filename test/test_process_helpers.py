@@ -1,5 +1,6 @@
 """The process helpers of the tests: Ctrl-C for children, output with deadlines, descendants."""
 
+import contextlib
 import signal
 import subprocess
 import sys
@@ -17,14 +18,21 @@ def _ignored_by_child() -> bool:
     return bool(int(mask, 16) & (1 << (signal.SIGINT - 1)))
 
 
-@pytest.fixture
-def sigint_ignored():
-    """Ignore SIGINT in this process, as a background job of a script does; restore after."""
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+@contextlib.contextmanager
+def _sigint(handler):
+    """Set this process's SIGINT handler for the block; restore it after."""
+    previous = signal.signal(signal.SIGINT, handler)
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+@pytest.fixture
+def sigint_ignored():
+    """Ignore SIGINT in this process, as a background job of a script does."""
+    with _sigint(signal.SIG_IGN):
+        yield
 
 
 def test_a_child_started_in_the_block_takes_sigint_that_this_process_ignores(sigint_ignored):
@@ -37,12 +45,9 @@ def test_a_child_started_in_the_block_takes_sigint_that_this_process_ignores(sig
 
 @pytest.fixture
 def sigint_caught():
-    """Catch SIGINT in this process, as a foreground job does; restore after."""
-    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
-    try:
+    """Catch SIGINT in this process, as a foreground job does."""
+    with _sigint(signal.default_int_handler):
         yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 def test_the_block_changes_nothing_where_sigint_is_not_ignored(sigint_caught):
