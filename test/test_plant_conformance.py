@@ -2,12 +2,13 @@
 The plant node against a scripted controller.
 
 Diagnostics that recover, latency statistics in fixed memory, the realtime start handshake,
-runs without commands, the pending measurement.
+the realtime outputs in the slack of the period, runs without commands, the pending
+measurement.
 """
 
 import time
 
-from alqg_ros.core.timebase import step_stamp_ns
+from alqg_ros.core.timebase import step_from_stamp_ns, step_stamp_ns
 from alqg_ros.ros import conversions
 from alqg_ros.ros.odometry_conversions import Odometry
 from alqg_ros.ros.plant_node import PlantNode
@@ -121,6 +122,46 @@ def test_realtime_clock_starts_only_when_the_controller_answered(graph):
     assert plant.failed is None
     assert plant.plant.k == 20
     assert plant.counters['commands_applied'] >= 1
+
+
+def test_realtime_outputs_of_a_step_go_out_after_its_command_and_none_is_lost(graph):
+    dt, steps, unanswered = 0.01, 20, 5
+    log = []   # what the one executor delivers, in order: in one process, publish order
+
+    def step(stamp):
+        return step_from_stamp_ns(conversions.ns_from_stamp(stamp), dt)
+
+    probe = graph.add(Node('order_probe', context=graph.context))
+    probe.create_subscription(conversions.Clock, topic('clock'),
+                              lambda m: log.append(('clock', step(m.clock))), qos('clock'))
+    probe.create_subscription(conversions.JointState, topic('joint_states'),
+                              lambda m: log.append(('y', step(m.header.stamp))),
+                              qos('joint_states'))
+    fake = graph.add(FakeController(context=graph.context))
+
+    def answer(msg):
+        k = step(msg.header.stamp)
+        if k != unanswered:
+            fake.send((0.0, 0.0))
+            log.append(('command', k))
+
+    fake.create_subscription(conversions.JointState, topic('joint_states'), answer,
+                             qos('joint_states'))
+    plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
+        {'duration': steps * dt, 'dt': dt, 'mode': 'realtime', 'clock_period': 1,
+         'expected_subscribers': 2, 'command_timeout': 1.0})))
+    assert graph.spin_until(lambda: plant.done, timeout=30.0)
+    assert plant.failed is None
+    clocks = [k for kind, k in log if kind == 'clock']
+    # every tick once, in order (tick 0 may be re-sent to a /clock reader that matched late)
+    assert [k for k in clocks if k > 0] == list(range(1, steps))
+    # the unanswered step's outputs wait for the next measurement, never for its command
+    assert log.index(('y', unanswered + 1)) < log.index(('clock', unanswered))
+    assert plant.counters['commands_late'] >= 1
+    # an answered step's outputs go out once its command is in
+    for k in range(1, steps):
+        if k != unanswered and ('command', k) in log:
+            assert log.index(('command', k)) < log.index(('clock', k))
 
 
 def test_realtime_plant_without_answer_fails_instead_of_running_blind(graph):

@@ -10,7 +10,10 @@ ground truth (``alqg/ground_truth/joint_states`` then
 default, as diff_drive_controller publishes odometry at a ``publish_rate`` of 50 Hz), all
 stamped ``t_k = k dt_ns``. The ground truth and the twist are evaluation outputs that nothing
 in the loop reads: they are built and published only while someone subscribes
-(:func:`alqg_ros.ros.node_common.publish_if_subscribed`). It then applies the command
+(:func:`alqg_ros.ros.slack_outputs.bound_send`). In realtime mode everything after the
+measurement waits for the period's slack: it goes out once the command for ``y_k`` arrived (or
+after ``y_k+1`` if that command is late), with the values of step ``k``
+(:mod:`alqg_ros.ros.slack_outputs`). It then applies the command
 ``alqg/command`` ``[u_r, u_l]`` over ``[t_k, t_k+1]`` (``Plant.step``), exactly as
 :func:`alqg_ros.core.simulation.run_offline` does (``measure -> publish -> on command: step``).
 
@@ -59,7 +62,7 @@ plant the rolling kinematics of its true rates), both only while someone subscri
 
 import sys
 import time
-from typing import Any, Dict, List, Optional
+from typing import Any, Callable, Dict, List, Optional
 
 from alqg_ros.core.errors import AlqgError, ParameterError
 from alqg_ros.core.log_histogram import LogHistogram
@@ -79,7 +82,9 @@ from alqg_ros.ros.parameters import (declare_node_parameters, plant_config, PLAN
                                      wheel_joints)
 from alqg_ros.ros.plant_status import plant_status_level
 from alqg_ros.ros.qos import qos, topic
+from alqg_ros.ros.slack_outputs import bound_send, run_sends, SlackOutputs
 from alqg_ros.ros.startup_wait import missing_subscriptions, parse_node_names, RUN_TOPIC_KEYS
+from alqg_ros.ros.thread_priority import apply_node_thread_priority
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -113,6 +118,8 @@ class PlantNode(Node):
         values = self._values
         #: The CPUs this process is pinned to (``cpu_affinity``; empty: not pinned).
         self.cpu_affinity = apply_cpu_affinity(values['cpu_affinity'])
+        #: The SCHED_FIFO priority of this process's threads (``thread_priority``; 0: default).
+        self.thread_priority = apply_node_thread_priority(self, values['thread_priority'])
         self._joints = wheel_joints(values)
         try:
             self._plant = make_plant(plant_config(values))
@@ -170,6 +177,7 @@ class PlantNode(Node):
         self._fresh_command = False    # realtime: a command arrived since the last publish
         self._clock_running = False    # realtime: the 1/dt timer runs (after the first command)
         self._pending_measurement = b''   # the bytes of y_k, re-published while k waits
+        self._slack = SlackOutputs()   # realtime: step k's other outputs, until its command
         # realtime start: y_0 again every period until the first command (nothing answered)
         self._resend = MeasurementResend(values['measurement_resend_period'],
                                          always=self._mode == 'realtime')
@@ -317,47 +325,69 @@ class PlantNode(Node):
         self._publish_step()
 
     def _publish_step(self) -> None:
-        """Publish step ``k``: measurement, clock, ground truth, body twist (in that order)."""
+        """
+        Publish step ``k``: the measurement first, then the outputs nothing in the loop awaits.
+
+        Those outputs (``/clock``, ground truth, body twist, odometry, ``/diagnostics``) carry
+        the values of step ``k``, taken now. In lockstep they go out at once, while the
+        controller computes. In realtime they wait for the period's slack (:class:`SlackOutputs`):
+        they go out when the command for ``y_k`` has arrived, or after ``y_k+1`` if it comes
+        late, so that neither their cost nor the reference's set-points that ``/clock`` wakes
+        sit between the measurement and its command.
+        """
         plant = self._plant
         k = plant.k
         stamp = step_stamp_ns(k, self._dt)
         y = plant.measure()
-        # the measurement first: the controller starts while the rest goes out
         self._pending_measurement = self._encode_joints(stamp, y, self._angles)
         self._pub_joints.publish(self._pending_measurement)
-        if k % self._values['clock_period'] == 0:
-            self._last_clock = conversions.encode_clock(stamp)
-            self._clock_readers = self._pub_clock.get_subscription_count()
-            self._pub_clock.publish(self._last_clock)
-        x_true = plant.true_state
-        publish_if_subscribed(self._pub_truth,
-                              lambda: self._encode_truth(stamp, x_true, self._angles))
-        publish_if_subscribed(self._pub_truth_params,
-                              lambda: conversions.encode_array(plant.true_params()))
-        if k % self._values['twist_period'] == 0:
-            publish_if_subscribed(self._pub_twist, lambda: self._twist(stamp, x_true))
-            self._publish_odometry(stamp, y)
         self._published_at = time.monotonic()
         self._resend.published(self._published_at)
         self._fresh_command = False
         self._waiting = True
-        if k % self._values['diagnostics_period'] == 0:
-            self.publish_status()
+        sends = self._step_outputs(k, stamp, y)
+        if self._clock_running:
+            self._slack.hold(sends)
+        else:
+            run_sends(sends)
+
+    def _step_outputs(self, k: int, stamp: int, y: np.ndarray) -> List[Callable[[], Any]]:
+        """Return the sends of step ``k``'s other outputs, with the values of step ``k`` bound."""
+        plant, values = self._plant, self._values
+        sends = []
+        if k % values['clock_period'] == 0:
+            sends.append(lambda: self._send_clock(stamp))
+        angles = self._angles
+        x_true = plant.true_state
+        sends.append(bound_send(self._pub_truth,
+                                lambda: self._encode_truth(stamp, x_true, angles)))
+        sends.append(bound_send(self._pub_truth_params, conversions.encode_array,
+                                plant.true_params))
+        if k % values['twist_period'] == 0:
+            sends.append(bound_send(self._pub_twist, lambda: self._twist(stamp, x_true)))
+            frames = (values['odom_frame_id'], values['base_frame_id'])
+            sends.append(bound_send(
+                self._pub_odom, lambda pose: odometry_message(
+                    stamp, pose, np.array(body_twist(y[:2], plant.config.constants)), *frames),
+                lambda: self._odometry.pose))
+            sends.append(bound_send(
+                self._pub_truth_odom, lambda pose_twist: odometry_message(
+                    stamp, *pose_twist, *frames),
+                lambda: (plant.true_pose(), plant.true_twist())))
+        if k % values['diagnostics_period'] == 0:
+            sends.append(self.publish_status)
+        return [send for send in sends if send is not None]
+
+    def _send_clock(self, stamp: int) -> None:
+        """Publish ``/clock`` at ``stamp``; remember it and its readers for a re-publication."""
+        self._last_clock = conversions.encode_clock(stamp)
+        self._clock_readers = self._pub_clock.get_subscription_count()
+        self._pub_clock.publish(self._last_clock)
 
     def _twist(self, stamp: int, x_true: np.ndarray) -> conversions.TwistStamped:
         """Return the body twist message of the true wheel rates."""
         linear, angular = body_twist(x_true[:2], self._plant.config.constants)
         return conversions.twist_message(stamp, linear, angular)
-
-    def _publish_odometry(self, stamp: int, y: np.ndarray) -> None:
-        """Publish the wheel odometry and the true pose (each only while subscribed)."""
-        plant, values = self._plant, self._values
-        frames = (values['odom_frame_id'], values['base_frame_id'])
-        publish_if_subscribed(self._pub_odom, lambda: odometry_message(
-            stamp, self._odometry.pose, np.array(body_twist(y[:2], plant.config.constants)),
-            *frames))
-        publish_if_subscribed(self._pub_truth_odom, lambda: odometry_message(
-            stamp, plant.true_pose(), plant.true_twist(), *frames))
 
     def _apply(self, u: np.ndarray) -> None:
         """Integrate over one period with ``u`` held; finish or publish the next step."""
@@ -394,6 +424,7 @@ class PlantNode(Node):
         for timer in (self._pending_timer, self._step_timer):
             if timer is not None:
                 timer.cancel()
+        self._slack.flush()
         if self.counters['commands_applied'] == 0 and self.failed is None:
             # a run that no controller drove is no result: say so and exit non-zero
             self._failure = (f'no command was applied in {self._plant.k} steps '
@@ -438,6 +469,7 @@ class PlantNode(Node):
                 self.latency.add(now - self._published_at)
             self._fresh_command = True
             self._latest_command = u
+            self._slack.flush()   # the period's deadline is met: its other outputs go out
 
     def _start_realtime_clock(self, u: np.ndarray, now: float) -> None:
         """Realtime: apply the first command to step 0, then start the 1/dt timer."""
