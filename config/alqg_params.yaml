@@ -161,6 +161,10 @@
     # [plant, controller, reference] comma-separated CPU ids every thread of the node process runs
     # on (for example '1'); empty: wherever the kernel puts them; a string
     cpu_affinity: ''
+    # [plant, controller, reference] SCHED_FIFO priority of every thread of the node process (1-99,
+    # as ros2_control's thread_priority; a refusal is a warning); 0: the default scheduler; an
+    # integer in [0, 99]
+    thread_priority: 0
     truth:
       # [plant] true parameters [k_f, k_bw_r, k_bw_l]; a list of doubles of length 3 each in [0.0,
       # 1000000.0]

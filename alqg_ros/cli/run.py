@@ -51,6 +51,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from alqg_ros.cli.adaptation_summary import add_bound_warning_argument
 from alqg_ros.core.errors import AlqgError, ParameterError
+from alqg_ros.ros.thread_priority import REALTIME_PRIORITY
 
 
 #: Node modules started as child processes, in start order (the plant last).
@@ -88,6 +89,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="run length in s, at most 3600 (default: the scenario's)")
     parser.add_argument('--params-file', default=None, metavar='FILE',
                         help='ROS params file passed after the generated one (overrides it)')
+    parser.add_argument('--thread-priority', type=int, default=None, metavar='N',
+                        help='SCHED_FIFO priority 1-99 of every node process (0: the default '
+                             'scheduler; default: 50 in realtime mode, as ros2_control, and 0 '
+                             'in lockstep; a refusal is a warning)')
     parser.add_argument('--in-process', action='store_true',
                         help='run every node in this process on one executor')
     parser.add_argument('--record', default=None, metavar='DIR',
@@ -451,6 +456,15 @@ def run_scenario(scenario: Any, args: argparse.Namespace, domain_id: int,
         # step 0 waits until the recorder reads every topic of the run, the plant's own lazy
         # ones (body twist, odometry) included, wherever the recorder runs
         generated['plant']['wait_for_subscribers'] = 'recorder'
+    priority = args.thread_priority
+    if priority is None:
+        priority = REALTIME_PRIORITY if args.mode == 'realtime' else 0
+    if not 0 <= priority <= 99:
+        raise ParameterError(f'--thread-priority must be in [0, 99]; got {priority}')
+    for node in ('plant', 'controller', 'reference'):
+        # realtime: each wake-up of the 1 kHz loop gets a CPU at once (alqg_ros.ros.
+        # thread_priority); with --in-process this process runs at that priority
+        generated[node]['thread_priority'] = priority
     out_dir.mkdir(parents=True, exist_ok=True)
     params_path = write_params_file(generated, str(out_dir / 'ros_params.yaml'))
     params_files = [params_path] + ([args.params_file] if args.params_file else [])

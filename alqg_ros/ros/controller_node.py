@@ -58,6 +58,7 @@ from alqg_ros.ros.parameters import (adapter_config, controller_config,
                                      wheel_joints)
 from alqg_ros.ros.qos import data_qos, qos, topic
 from alqg_ros.ros.stamp_sequence import IN_SEQUENCE, may_start_new_run, STALE, stamp_verdict
+from alqg_ros.ros.thread_priority import apply_node_thread_priority
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -92,6 +93,8 @@ class ControllerNode(Node):
                                                self._on_parameters)
         #: The CPUs this process is pinned to (``cpu_affinity``; empty: not pinned).
         self.cpu_affinity = apply_cpu_affinity(self._values['cpu_affinity'])
+        #: The SCHED_FIFO priority of this process's threads (``thread_priority``; 0: default).
+        self.thread_priority = apply_node_thread_priority(self, self._values['thread_priority'])
         self._realtime = self._values['mode'] == 'realtime'
         self._joints = wheel_joints(self._values)
         try:

@@ -332,6 +332,19 @@ def _cpu_affinity_spec() -> ParamSpec:
                      "(for example '1'); empty: wherever the kernel puts them")
 
 
+def _thread_priority_spec() -> ParamSpec:
+    """Return the SCHED_FIFO priority of the node's process (alqg_ros.ros.thread_priority)."""
+    return ParamSpec('thread_priority', 'integer', 0,
+                     'SCHED_FIFO priority of every thread of the node process (1-99, as '
+                     "ros2_control's thread_priority; a refusal is a warning); 0: the default "
+                     'scheduler', 0, 99)
+
+
+def _process_specs() -> List[ParamSpec]:
+    """Return the parameters of the node's process: CPUs and scheduling priority."""
+    return [_cpu_affinity_spec(), _thread_priority_spec()]
+
+
 def _dt_spec() -> ParamSpec:
     """Return the control period parameter."""
     return ParamSpec('dt', 'double', 0.001, 'control period in s (the paper: 0.001)',
@@ -438,7 +451,7 @@ PLANT_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               'run allocates'),
     ParamSpec('exit_when_done', 'bool', True,
               'whether the plant process exits after the last step (duration > 0)'),
-] + _robot_specs() + _joint_specs() + [_cpu_affinity_spec()] + _plant_kind_specs())
+] + _robot_specs() + _joint_specs() + _process_specs() + _plant_kind_specs())
 
 #: Parameters of the controller node.
 CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
@@ -517,7 +530,7 @@ CONTROLLER_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               'wall-clock s without an in-sequence measurement after which an out-of-sequence '
               'one (t = 0: a restarted plant) starts a new run', 0.0, 3600.0, low_open=True,
               dynamic=True),
-] + _robot_specs() + _joint_specs() + [_cpu_affinity_spec()])
+] + _robot_specs() + _joint_specs() + _process_specs())
 
 #: Parameters of the reference node.
 REFERENCE_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
@@ -542,7 +555,7 @@ REFERENCE_PARAMETERS: Tuple[ParamSpec, ...] = tuple([
               0.0, 1e6, low_open=True, dynamic=True),
     ParamSpec('max_angular', 'double', 50.0, 'largest accepted cmd_vel angular.z in rad/s',
               0.0, 1e6, low_open=True, dynamic=True),
-] + _robot_specs() + _joint_specs() + [_cpu_affinity_spec()])
+] + _robot_specs() + _joint_specs() + _process_specs())
 
 #: Node name -> its parameter table.
 NODE_PARAMETERS: Dict[str, Tuple[ParamSpec, ...]] = {

@@ -52,6 +52,7 @@ from alqg_ros.ros.node_common import run_node, ThrottledLog
 from alqg_ros.ros.parameters import (declare_node_parameters, REFERENCE_PARAMETERS,
                                      robot_constants, square_wave, wheel_joints)
 from alqg_ros.ros.qos import clock_qos, data_qos, qos, topic
+from alqg_ros.ros.thread_priority import apply_node_thread_priority
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
@@ -82,6 +83,8 @@ class ReferenceNode(Node):
         self._values = declare_node_parameters(self, REFERENCE_PARAMETERS, self._on_parameters)
         #: The CPUs this process is pinned to (``cpu_affinity``; empty: not pinned).
         self.cpu_affinity = apply_cpu_affinity(self._values['cpu_affinity'])
+        #: The SCHED_FIFO priority of this process's threads (``thread_priority``; 0: default).
+        self.thread_priority = apply_node_thread_priority(self, self._values['thread_priority'])
         try:
             self._wave = square_wave(self._values)
             self._constants = robot_constants(self._values)
