@@ -18,7 +18,13 @@ a load change on a shared machine hits all of them alike), and prints the median
    in one process);
    With two CPUs or more, every multi-process run is also made with the processes pinned
    (``multi-process pinned``: ``cpu_affinity`` of :data:`PINNED`, the controller alone on
-   CPU 1), interleaved with the unpinned runs, and the summary has its targets too;
+   CPU 1), interleaved with the unpinned runs, and the summary has its targets too; ``fifo``
+   runs have every node process at SCHED_FIFO :data:`REALTIME_PRIORITY` (``thread_priority``,
+   as ``alqg run --mode realtime`` sets it);
+   Their limit: the same loop doing no work, a raw ping-pong paced by a steady-clock timer
+   at 1 kHz (:func:`paced_ping_pong`: on time when the pong came back before the next tick),
+   in one process and across two, and a bare thread sleeping to each 1 ms boundary
+   (:func:`sleep_loop_lateness`, no ROS: the machine's wake-up latency);
 4. offline tracking with the design acting ``d`` steps late (``design_delay``, the model of the
    realtime design) against the per-step design: RMS tracking error ratio (target <= 1.05 at
    the delay realtime has, one step).
@@ -40,6 +46,7 @@ from pathlib import Path
 import platform
 import re
 import statistics
+import struct
 import subprocess
 import sys
 import tempfile
@@ -61,6 +68,7 @@ from alqg_ros.ros.domain import release_domain_id, reserve_domain_id  # noqa: E4
 from alqg_ros.ros.node_common import make_executor, spin_until_stopped  # noqa: E402
 from alqg_ros.ros.parameters import scenario_parameters, write_params_file  # noqa: E402
 from alqg_ros.ros.qos import data_qos  # noqa: E402
+from alqg_ros.ros.thread_priority import REALTIME_PRIORITY  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.node import Node  # noqa: E402
@@ -173,12 +181,143 @@ def _pong_main(executor_kind: str, raw: bool) -> int:
     executor.add_node(node)
     stop = {'flag': False}
     signal.signal(signal.SIGTERM, lambda *a: stop.update(flag=True))
-    while not stop['flag']:
-        executor.spin_once(timeout_sec=0.1)
+    # inside rclpy, as the node processes spin (a Python spin_once loop is slower per message)
+    spin_until_stopped(executor, node, lambda: stop['flag'], poll_period=0.1)
     executor.shutdown()
     node.destroy_node()
     rclpy.shutdown(context=context)
     return 0
+
+
+class _PacedPing(Node):
+    """
+    Ping from a steady-clock timer every period, as the realtime plant publishes ``y_k``.
+
+    Each ping carries its sequence number, which the pong echoes; a period is on time when the
+    pong of its ping came back before the next tick (the plant's rule for a command). No work
+    on either side: what is left is the executor, its timer, the hops and the machine's
+    scheduling, the floor of any realtime loop of the same shape.
+    """
+
+    def __init__(self, count: int, **kwargs) -> None:
+        """Create the endpoints; the timer starts with :meth:`start`."""
+        super().__init__('ping', **kwargs)
+        self.count = count
+        self.sent = 0
+        self.on_time = 0
+        self.done = False
+        self.latencies: List[float] = []
+        self._answered = True
+        self._started = False
+        self._sent_at: Dict[int, float] = {}   # the pings not answered yet, by number
+        self._timer = None
+        self.pub = self.create_publisher(Float64MultiArray, 'bench/ping', data_qos())
+        self.sub = self.create_subscription(Float64MultiArray, 'bench/pong', self._on_pong,
+                                            data_qos(), raw=True)
+        self._template = bytearray(serialize_message(Float64MultiArray(data=[0.0])))
+
+    def start(self, period: float) -> None:
+        """Start the timer."""
+        from rclpy.clock import Clock, ClockType
+        self._timer = self.create_timer(period, self._tick,
+                                        clock=Clock(clock_type=ClockType.STEADY_TIME))
+
+    def _tick(self) -> None:
+        """Count the last period, send the next ping (ping 0 until its pong came back)."""
+        if not self._started:
+            # as the realtime plant's clock starts with the first command: until both
+            # directions are matched, pings are lost or retransmitted (here up to 130 ms late)
+            self._send(0)
+            return
+        if self.sent and self._answered:
+            self.on_time += 1
+        if self.sent >= self.count:
+            self._timer.cancel()
+            self.done = True
+            return
+        self._answered = False
+        self.sent += 1
+        self._send(self.sent)
+
+    def _send(self, sequence: int) -> None:
+        """Publish ping number ``sequence``."""
+        struct.pack_into('<d', self._template, len(self._template) - 8, float(sequence))
+        self.pub.publish(bytes(self._template))
+        self._sent_at[sequence] = time.monotonic()
+
+    def _on_pong(self, data: bytes) -> None:
+        """Note a pong's latency; the newest ping's answers its period."""
+        sequence = int(struct.unpack_from('<d', data, len(data) - 8)[0])
+        if not self._started:
+            self._started = sequence == 0
+            return
+        sent_at = self._sent_at.pop(sequence, None)
+        if sent_at is not None:
+            self.latencies.append(time.monotonic() - sent_at)
+        if sequence == self.sent:
+            self._answered = True
+
+
+def paced_ping_pong(duration: float, period: float, multi_process: bool,
+                    executor_kind: str = 'events') -> Dict[str, float]:
+    """Return the on-time share and latency p99 (ms) of a ping-pong paced at ``1 / period``."""
+    domain = reserve_domain_id()
+    context = Context()
+    rclpy.init(context=context, domain_id=domain)
+    executor = make_executor(context, executor_kind)
+    child = None
+    nodes = []
+    try:
+        ping = _PacedPing(step_count(duration, period), context=context)
+        nodes.append(ping)
+        executor.add_node(ping)
+        if multi_process:
+            env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
+                       PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get('PYTHONPATH', '')]))
+            child = subprocess.Popen([sys.executable, __file__, '--pong', executor_kind,
+                                      '--raw'], env=env)
+        else:
+            pong = _Pong(True, context=context)
+            nodes.append(pong)
+            executor.add_node(pong)
+        if not _spin_until(executor, lambda: ping.pub.get_subscription_count() >= 1
+                           and ping.sub.get_publisher_count() >= 1, 60.0):
+            return {'on_time': float('nan'), 'p99_ms': float('nan')}
+        ping.start(period)
+        _spin_until_fast(executor, ping, lambda: ping.done, 60.0 + 5 * duration)
+        latencies = sorted(ping.latencies) or [float('nan')]
+        return {'on_time': ping.on_time / max(ping.sent, 1),
+                'p99_ms': latencies[min(len(latencies) - 1, int(0.99 * len(latencies)))] * 1e3}
+    finally:
+        if child is not None:
+            child.terminate()
+            child.wait(timeout=10)
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        rclpy.shutdown(context=context)
+        release_domain_id(domain)
+
+
+def sleep_loop_lateness(duration: float, period: float) -> Dict[str, float]:
+    """
+    Return how late a bare thread wakes when it sleeps to each period boundary (no ROS).
+
+    The machine's own floor: every wake-up of a realtime loop (a timer, a message that wakes
+    a reader) pays it. On a VM an idle virtual CPU halts, and waking it is up to the host.
+    """
+    n = step_count(duration, period)
+    late = []
+    start = time.monotonic()
+    for i in range(1, n + 1):
+        target = start + i * period
+        wait = target - time.monotonic()
+        if wait > 0:
+            time.sleep(wait)
+        late.append(time.monotonic() - target)
+    late.sort()
+    return {'p99_ms': late[int(0.99 * (n - 1))] * 1e3, 'p999_ms': late[int(0.999 * (n - 1))] * 1e3,
+            'over_half_period': sum(x > 0.5 * period for x in late) / n}
 
 
 def offline_steps_per_second(name: str, duration: float) -> float:
@@ -196,7 +335,8 @@ def offline_steps_per_second(name: str, duration: float) -> float:
 
 def graph_in_process(name: str, duration: float, executor_kind: str, monitor: bool = False,
                      mode: str = 'lockstep',
-                     plant_extra: Optional[Dict[str, object]] = None) -> Dict[str, object]:
+                     plant_extra: Optional[Dict[str, object]] = None,
+                     priority: int = 0) -> Dict[str, object]:
     """Run the graph in this process; return steps/s (plant start to end) and plant figures."""
     from rclpy.parameter import Parameter
 
@@ -210,6 +350,8 @@ def graph_in_process(name: str, duration: float, executor_kind: str, monitor: bo
     values['plant'].update({'expected_subscribers': 1 + int(monitor), 'mode': mode})
     values['plant'].update(plant_extra or {})
     values['controller']['mode'] = mode
+    for node in ('plant', 'controller', 'reference'):
+        values[node]['thread_priority'] = priority
     domain = reserve_domain_id()
     context = Context()
     rclpy.init(context=context, domain_id=domain)
@@ -251,6 +393,17 @@ def graph_in_process(name: str, duration: float, executor_kind: str, monitor: bo
         rclpy.shutdown(context=context)
         release_domain_id(domain)
         sys.setswitchinterval(interval)
+        if priority:
+            _default_scheduler()  # the nodes raised this process: the next runs must not be
+
+
+def _default_scheduler() -> None:
+    """Put every thread of this process back under the default scheduler (SCHED_OTHER)."""
+    for tid in os.listdir('/proc/self/task'):
+        try:
+            os.sched_setscheduler(int(tid), os.SCHED_OTHER, os.sched_param(0))
+        except OSError:
+            pass  # the thread ended meanwhile
 
 
 _STAMP = re.compile(r'\[(\d+\.\d+)\] \[plant\]: (starting|run complete)')
@@ -264,7 +417,8 @@ PINNED = {'controller': '1', 'plant': '0', 'reference': '0'}
 
 
 def graph_processes(name: str, duration: float, mode: str,
-                    monitor: bool = False, pinned: bool = False) -> Dict[str, object]:
+                    monitor: bool = False, pinned: bool = False,
+                    priority: int = 0) -> Dict[str, object]:
     """Run plant, controller and reference as three processes; parse the plant's log."""
     from alqg_ros.cli.run import child_environment, node_command
 
@@ -277,6 +431,8 @@ def graph_processes(name: str, duration: float, mode: str,
     if pinned:
         for node, cpus in PINNED.items():
             values[node]['cpu_affinity'] = cpus
+    for node in ('plant', 'controller', 'reference'):
+        values[node]['thread_priority'] = priority
     domain = reserve_domain_id()
     env = child_environment(domain)
     with tempfile.TemporaryDirectory() as tmp:
@@ -490,13 +646,21 @@ def main(argv: Optional[List[str]] = None) -> int:
     pin = (os.cpu_count() or 1) >= 2
     places = ('in-process', 'multi-process') + (('multi-process pinned',) if pin else ())
     realtime: Dict[str, List[Dict[str, object]]] = {where: [] for where in places[1:]}
+    realtime['multi-process fifo'] = []
     realtime['in-process'] = []
+    realtime['in-process fifo'] = []
     lockstep = [(name, where, monitor) for name in ('known', 'adapted')
                 for where in places
                 for monitor in ((False, True) if args.monitor else (False,))]
+    floors: Dict[str, List[Dict[str, float]]] = {'in-process': [], 'multi-process': []}
+    sleeps: List[Dict[str, float]] = []
     for round_index in range(args.repeats):
         add('pp in-process', ping_pong(args.round_trips, args.executor, False, raw=True))
         add('pp multi-process', ping_pong(args.round_trips, args.executor, True, raw=True))
+        sleeps.append(sleep_loop_lateness(min(args.realtime_duration, 5.0), 0.001))
+        for where in floors:
+            floors[where].append(paced_ping_pong(args.realtime_duration, 0.001,
+                                                 where == 'multi-process', args.executor))
         for name in ('known', 'adapted'):
             add(f'core {name}', offline_steps_per_second(name, args.duration))
         for name, where, monitor in lockstep:
@@ -513,12 +677,13 @@ def main(argv: Optional[List[str]] = None) -> int:
             for node, us in result.get('cpu_us_per_step', {}).items():
                 add(f'{key} cpu {node}', us)
         for where in realtime:
-            if where == 'in-process':
+            priority = REALTIME_PRIORITY if where.endswith('fifo') else 0
+            if where.startswith('in-process'):
                 result = graph_in_process('adapted', args.realtime_duration, args.executor,
-                                          mode='realtime')
+                                          mode='realtime', priority=priority)
             else:
                 result = graph_processes('adapted', args.realtime_duration, 'realtime',
-                                         pinned=where.endswith('pinned'))
+                                         pinned=where.endswith('pinned'), priority=priority)
             if 'error' in result:
                 print(f'realtime {where}: failed: {result["error"]}')
                 continue
@@ -553,6 +718,15 @@ def main(argv: Optional[List[str]] = None) -> int:
         if cpu and values:
             print(f'    per step: wall {1e6 / _median(values):.0f} us; CPU ' + ', '.join(
                 f'{node} {us:.0f} us' for node, us in cpu.items()))
+    print('\nrealtime limits: the same loop doing no work')
+    for sleep in sleeps:
+        print(f'  bare thread sleeping to each 1 ms boundary (no ROS): woke > 0.5 ms late in '
+              f'{sleep["over_half_period"]:6.2%} of periods, p99 {sleep["p99_ms"]:.3f} ms, '
+              f'p99.9 {sleep["p999_ms"]:.3f} ms late')
+    for where, runs in floors.items():
+        for run in runs:
+            print(f'  paced raw ping-pong, {where:13s}: on time {run["on_time"]:7.2%}, latency '
+                  f'p99 {run["p99_ms"]:.3f} ms')
     print('\nrealtime 1 kHz, adapted (design beside the control law)')
     for where, runs in realtime.items():
         for run in runs:
@@ -577,11 +751,12 @@ def main(argv: Optional[List[str]] = None) -> int:
         return [float(r['commands_missed']) for r in realtime[where]]
 
     targets = []
-    for where in places[1:]:
+    for where in places[1:] + ('multi-process fifo',):
+        if where in limit:
+            targets.append((f'lockstep adapted {where} / serial limit',
+                            _median(samples.get(f'lockstep {where} adapted', []))
+                            / limit[where, 'adapted'], 0.60, '>='))
         targets += [
-            (f'lockstep adapted {where} / serial limit',
-             _median(samples.get(f'lockstep {where} adapted', [])) / limit[where, 'adapted'],
-             0.60, '>='),
             (f'realtime adapted {where}: on time', _median(on_time(where)), 0.99, '>='),
             (f'realtime adapted {where}: periods at 0 V', _median(missed(where)), 0.0, '=='),
             (f'realtime adapted {where}: p99 latency (ms)', _median(p99(where)), 1.0, '<')]
@@ -590,8 +765,18 @@ def main(argv: Optional[List[str]] = None) -> int:
          _median(samples.get('lockstep in-process adapted', [])) / limit[
              'in-process', 'adapted'], 0.70, '>='),
         ('realtime adapted in-process: on time', _median(on_time('in-process')), 0.999, '>='),
+        ('realtime adapted in-process fifo: on time', _median(on_time('in-process fifo')),
+         0.999, '>='),
         ('tracking RMS, design 1 step late / per step', rms[1] / rms[0], 1.05, '<='),
     ]
+
+    def floor(where):
+        return _median([r['on_time'] for r in floors[where.split(' ')[0]]])
+
+    print('\nrealtime on time against the limit (the paced ping-pong doing no work)')
+    for where in realtime:
+        print(f'  {where:20s}: {_median(on_time(where)):7.2%} of periods, limit '
+              f'{floor(where):7.2%}, ratio {_median(on_time(where)) / floor(where):.3f}')
     print(f'\nsummary against the targets (load average {os.getloadavg()[0]:.2f} at the end)')
     print(f'  {"target":59s} {"figure":>9s} {"limit":>7s} {"ratio":>7s}  met')
     for label, figure, bound, how in targets:
