@@ -40,6 +40,7 @@ Run (``--quick``: short runs, one round, under 2 minutes on an idle 2-core machi
 
 import argparse
 import ast
+import contextlib
 import dataclasses
 import os
 from pathlib import Path
@@ -52,7 +53,7 @@ import sys
 import tempfile
 import threading
 import time
-from typing import Dict, Iterable, List, Optional
+from typing import Callable, Dict, Iterable, Iterator, List, Optional, Tuple
 
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -124,8 +125,14 @@ def _spin_until(executor, condition, timeout: float) -> bool:
     return True
 
 
-def ping_pong(count: int, executor_kind: str, multi_process: bool, raw: bool = False) -> float:
-    """Return round trips per second of a ping-pong (``raw``: serialised bytes both ways)."""
+@contextlib.contextmanager
+def _ping_pong_graph(make_ping: Callable[[Context], Node], executor_kind: str,
+                     multi_process: bool) -> Iterator[Tuple[object, Optional[Node]]]:
+    """
+    Yield ``(executor, ping)`` with a raw pong beside the ping or in a child process.
+
+    ``ping`` is None when the two did not match within 60 s. Everything is torn down after.
+    """
     domain = reserve_domain_id()
     context = Context()
     rclpy.init(context=context, domain_id=domain)
@@ -133,26 +140,21 @@ def ping_pong(count: int, executor_kind: str, multi_process: bool, raw: bool = F
     child = None
     nodes = []
     try:
-        ping = _Ping(count, raw, context=context)
+        ping = make_ping(context)
         nodes.append(ping)
         executor.add_node(ping)
         if multi_process:
             env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
                        PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get('PYTHONPATH', '')]))
-            child = subprocess.Popen([sys.executable, __file__, '--pong', executor_kind]
-                                     + (['--raw'] if raw else []), env=env)
+            child = subprocess.Popen([sys.executable, __file__, '--pong', executor_kind,
+                                      '--raw'], env=env)
         else:
-            pong = _Pong(raw, context=context)
+            pong = _Pong(True, context=context)
             nodes.append(pong)
             executor.add_node(pong)
         ready = _spin_until(executor, lambda: ping.pub.get_subscription_count() >= 1
                             and ping.sub.get_publisher_count() >= 1, 60.0)
-        if not ready:
-            return float('nan')
-        start = time.perf_counter()
-        ping.pub.publish(ping.msg)
-        _spin_until_fast(executor, ping, lambda: ping.done >= count, 120.0)
-        return ping.done / (ping.last_pong - start)
+        yield executor, ping if ready else None
     finally:
         if child is not None:
             child.terminate()
@@ -162,6 +164,18 @@ def ping_pong(count: int, executor_kind: str, multi_process: bool, raw: bool = F
             node.destroy_node()
         rclpy.shutdown(context=context)
         release_domain_id(domain)
+
+
+def ping_pong(count: int, executor_kind: str, multi_process: bool) -> float:
+    """Return round trips per second of a raw ping-pong (serialised bytes both ways)."""
+    with _ping_pong_graph(lambda context: _Ping(count, True, context=context), executor_kind,
+                          multi_process) as (executor, ping):
+        if ping is None:
+            return float('nan')
+        start = time.perf_counter()
+        ping.pub.publish(ping.msg)
+        _spin_until_fast(executor, ping, lambda: ping.done >= count, 120.0)
+        return ping.done / (ping.last_pong - start)
 
 
 def _spin_until_fast(executor, node, condition, timeout: float) -> None:
@@ -261,42 +275,16 @@ class _PacedPing(Node):
 def paced_ping_pong(duration: float, period: float, multi_process: bool,
                     executor_kind: str = 'events') -> Dict[str, float]:
     """Return the on-time share and latency p99 (ms) of a ping-pong paced at ``1 / period``."""
-    domain = reserve_domain_id()
-    context = Context()
-    rclpy.init(context=context, domain_id=domain)
-    executor = make_executor(context, executor_kind)
-    child = None
-    nodes = []
-    try:
-        ping = _PacedPing(step_count(duration, period), context=context)
-        nodes.append(ping)
-        executor.add_node(ping)
-        if multi_process:
-            env = dict(os.environ, ROS_DOMAIN_ID=str(domain),
-                       PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get('PYTHONPATH', '')]))
-            child = subprocess.Popen([sys.executable, __file__, '--pong', executor_kind,
-                                      '--raw'], env=env)
-        else:
-            pong = _Pong(True, context=context)
-            nodes.append(pong)
-            executor.add_node(pong)
-        if not _spin_until(executor, lambda: ping.pub.get_subscription_count() >= 1
-                           and ping.sub.get_publisher_count() >= 1, 60.0):
+    with _ping_pong_graph(lambda context: _PacedPing(step_count(duration, period),
+                                                     context=context),
+                          executor_kind, multi_process) as (executor, ping):
+        if ping is None:
             return {'on_time': float('nan'), 'p99_ms': float('nan')}
         ping.start(period)
         _spin_until_fast(executor, ping, lambda: ping.done, 60.0 + 5 * duration)
         latencies = sorted(ping.latencies) or [float('nan')]
         return {'on_time': ping.on_time / max(ping.sent, 1),
                 'p99_ms': latencies[min(len(latencies) - 1, int(0.99 * len(latencies)))] * 1e3}
-    finally:
-        if child is not None:
-            child.terminate()
-            child.wait(timeout=10)
-        executor.shutdown()
-        for node in nodes:
-            node.destroy_node()
-        rclpy.shutdown(context=context)
-        release_domain_id(domain)
 
 
 def sleep_loop_lateness(duration: float, period: float) -> Dict[str, float]:
@@ -655,8 +643,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     floors: Dict[str, List[Dict[str, float]]] = {'in-process': [], 'multi-process': []}
     sleeps: List[Dict[str, float]] = []
     for round_index in range(args.repeats):
-        add('pp in-process', ping_pong(args.round_trips, args.executor, False, raw=True))
-        add('pp multi-process', ping_pong(args.round_trips, args.executor, True, raw=True))
+        add('pp in-process', ping_pong(args.round_trips, args.executor, False))
+        add('pp multi-process', ping_pong(args.round_trips, args.executor, True))
         sleeps.append(sleep_loop_lateness(min(args.realtime_duration, 5.0), 0.001))
         for where in floors:
             floors[where].append(paced_ping_pong(args.realtime_duration, 0.001,
@@ -752,7 +740,7 @@ def main(argv: Optional[List[str]] = None) -> int:
 
     targets = []
     for where in places[1:] + ('multi-process fifo',):
-        if where in limit:
+        if (where, 'adapted') in limit:
             targets.append((f'lockstep adapted {where} / serial limit',
                             _median(samples.get(f'lockstep {where} adapted', []))
                             / limit[where, 'adapted'], 0.60, '>='))
