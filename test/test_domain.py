@@ -73,3 +73,13 @@ def test_releasing_an_id_not_held_changes_nothing():
     domain = reserve_domain_id()
     release_domain_id(domain)
     release_domain_id(domain)
+
+
+def test_the_next_id_of_a_process_is_not_the_one_it_has_just_released():
+    # A released id's ports can still be busy: Jazzy's ros2cli cannot start a daemon on a
+    # domain for about 60 s after one was stopped there (its port stays in TIME_WAIT).
+    first = reserve_domain_id()
+    release_domain_id(first)
+    second = reserve_domain_id()
+    release_domain_id(second)
+    assert second != first and FIRST_ID <= second <= LAST_ID

@@ -9,7 +9,12 @@ when the socket is closed or the process dies, even after a crash. No file is cr
 nothing can be planted in a shared directory. Ids are 1..100, as domain_coordinator hands them
 out: 0 is the ROS default that people's own graphs sit on, and above 101 the DDS ports
 (``7400 + 250 d`` and up) would reach Linux's ephemeral range (32768 and up). The search starts
-at a hash of the process id, so concurrent processes rarely contend. Graphs of tools that do
+at a hash of the process id, so concurrent processes rarely contend, and later searches of
+the same process start after the id it reserved last: a process that starts graph after graph
+(a test suite) does not get back the id it has just released, whose ports may still be busy
+(Jazzy's ros2cli binds its daemon's port ``11511 + d`` without ``SO_REUSEADDR``, so for about
+60 s after ``ros2 daemon stop`` no daemon can start on that domain; fixed upstream after Jazzy,
+ros2/ros2cli#947) or whose participants other processes may still hold. Graphs of tools that do
 not use domain_coordinator are not detected: set ``ROS_DOMAIN_ID`` or ``--domain-id`` to
 choose explicitly.
 """
@@ -30,6 +35,8 @@ LAST_ID = 100
 RESERVATION_PORT_BASE = PORT_BASE
 
 _held: Dict[int, contextlib.AbstractContextManager] = {}
+#: The id this process reserved last; the next search without a seed starts after it.
+_last_reserved: Optional[int] = None
 
 
 def _selector(start: int) -> Callable[[], int]:
@@ -51,7 +58,8 @@ def reserve_domain_id(seed: Optional[int] = None) -> int:
     Parameters
     ----------
     seed : int, optional
-        Where the search starts (default: the process id).
+        Where the search starts (default: after the id this process reserved last, or at a
+        hash of the process id for its first reservation).
 
     Returns
     -------
@@ -65,8 +73,12 @@ def reserve_domain_id(seed: Optional[int] = None) -> int:
         If every id is taken.
 
     """
+    global _last_reserved
     span = LAST_ID - FIRST_ID + 1
-    start = (os.getpid() if seed is None else seed) * 7919 % span
+    if seed is None and _last_reserved is not None:
+        start = (_last_reserved - FIRST_ID + 1) % span
+    else:
+        start = (os.getpid() if seed is None else seed) * 7919 % span
     reservation = domain_coordinator.domain_id(_selector(start))
     try:
         domain = reservation.__enter__()
@@ -76,6 +88,7 @@ def reserve_domain_id(seed: Optional[int] = None) -> int:
             f'{RESERVATION_PORT_BASE + FIRST_ID}..{RESERVATION_PORT_BASE + LAST_ID} are bound by '
             f'domain_coordinator users); set ROS_DOMAIN_ID or --domain-id') from error
     _held[domain] = reservation
+    _last_reserved = domain
     return domain
 
 
