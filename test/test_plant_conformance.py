@@ -124,6 +124,20 @@ def test_realtime_clock_starts_only_when_the_controller_answered(graph):
     assert plant.counters['commands_applied'] >= 1
 
 
+class ReceiptLoggingPlant(PlantNode):
+    """A plant that notes, in a shared log, each command it receives and the step then pending."""
+
+    def __init__(self, log, **kwargs):
+        """Keep ``log``; the command subscription calls the override below."""
+        self.receipts_log = log
+        super().__init__(**kwargs)
+
+    def _on_command(self, data):
+        """Note ``('received', k)`` (``y_k`` the newest measurement), then handle the command."""
+        self.receipts_log.append(('received', self.plant.k))
+        super()._on_command(data)
+
+
 def test_realtime_outputs_of_a_step_go_out_after_its_command_and_none_is_lost(graph):
     dt, steps, unanswered = 0.01, 20, 5
     log = []   # what the one executor delivers, in order: in one process, publish order
@@ -143,25 +157,32 @@ def test_realtime_outputs_of_a_step_go_out_after_its_command_and_none_is_lost(gr
         k = step(msg.header.stamp)
         if k != unanswered:
             fake.send((0.0, 0.0))
-            log.append(('command', k))
 
     fake.create_subscription(conversions.JointState, topic('joint_states'), answer,
                              qos('joint_states'))
-    plant = graph.add(PlantNode(context=graph.context, parameter_overrides=overrides(
-        {'duration': steps * dt, 'dt': dt, 'mode': 'realtime', 'clock_period': 1,
-         'expected_subscribers': 2, 'command_timeout': 1.0})))
+    values = {'duration': steps * dt, 'dt': dt, 'mode': 'realtime', 'clock_period': 1,
+              'expected_subscribers': 2, 'command_timeout': 1.0}
+    plant = graph.add(ReceiptLoggingPlant(log, context=graph.context,
+                                          parameter_overrides=overrides(values)))
     assert graph.spin_until(lambda: plant.done, timeout=30.0)
     assert plant.failed is None
     clocks = [k for kind, k in log if kind == 'clock']
     # every tick once, in order (tick 0 may be re-sent to a /clock reader that matched late)
     assert [k for k in clocks if k > 0] == list(range(1, steps))
-    # the unanswered step's outputs wait for the next measurement, never for its command
-    assert log.index(('y', unanswered + 1)) < log.index(('clock', unanswered))
-    assert plant.counters['commands_late'] >= 1
-    # an answered step's outputs go out once its command is in
-    for k in range(1, steps):
-        if k != unanswered and ('command', k) in log:
-            assert log.index(('command', k)) < log.index(('clock', k))
+    # Which periods got a command is the plant's view: commands carry no step, so a command
+    # that comes in after y_k, even one computed from y_k-1 on a loaded machine, is y_k's.
+    answered = {k for kind, k in log if kind == 'received'}
+    unanswered_steps = [k for k in range(1, steps - 1) if k not in answered]
+    assert unanswered_steps, log   # at least the step the fake does not answer
+    assert plant.counters['commands_late'] >= len(unanswered_steps)
+    for k in range(1, steps - 1):
+        clock_at = log.index(('clock', k))
+        if k in answered:
+            # an answered step's outputs go out once its command is in
+            assert log.index(('received', k)) < clock_at, (k, log)
+        else:
+            # an unanswered step's outputs wait for the next measurement, never for a command
+            assert log.index(('y', k + 1)) < clock_at, (k, log)
 
 
 def test_realtime_plant_without_answer_fails_instead_of_running_blind(graph):
